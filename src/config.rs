@@ -1,0 +1,487 @@
+//! The run configuration: TOML read through serde, every key checked, every default filled in.
+//!
+//! Unknown keys are refused. Every value is validated by [`Config::resolve`], whose errors name
+//! the key, the value and what is allowed. A resolved config has no `None` left: it is written to
+//! the run directory as `config.toml` and reads back to itself.
+
+use crate::moduli::{k_stretch_from_k_bend, Moduli};
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+use std::fmt;
+
+/// A bad value: which key, what it was, what is allowed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub struct ConfigError {
+    pub key: String,
+    pub value: String,
+    pub allowed: String,
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} = {}: {}", self.key, self.value, self.allowed)
+    }
+}
+
+fn bad(key: &str, value: impl fmt::Display, allowed: impl Into<String>) -> ConfigError {
+    ConfigError { key: key.into(), value: value.to_string(), allowed: allowed.into() }
+}
+
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    pub sheet: SheetConfig,
+    pub material: MaterialConfig,
+    #[serde(default)]
+    pub self_avoidance: SelfAvoidanceConfig,
+    #[serde(default)]
+    pub wall: WallConfig,
+    #[serde(default)]
+    pub dynamics: DynamicsConfig,
+    pub stop: StopConfig,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub hold: Vec<HoldConfig>,
+    #[serde(default)]
+    pub output: OutputConfig,
+}
+
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SheetConfig {
+    /// Disc radius in lattice units; sites with |r| ≤ r0 + h are kept.
+    pub r0: f64,
+    /// Sheet thickness = bead diameter h (default 0.9).
+    pub h: Option<f64>,
+}
+
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ModuliKind {
+    /// k_bend and k_stretch are the continuum k_B and k_S of the paper.
+    #[default]
+    Continuum,
+    /// k_bend and k_stretch are the lattice κ̃ and k.
+    Lattice,
+}
+
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialConfig {
+    pub k_bend: f64,
+    /// Default: from k_B/k_S = 3h²/32 (continuum), converted when `moduli = "lattice"`.
+    pub k_stretch: Option<f64>,
+    pub moduli: Option<ModuliKind>,
+    pub plastic: Option<bool>,
+    /// Yield angle in degrees (default 10).
+    pub yield_angle_deg: Option<f64>,
+    /// Stiffness ratio beyond yield (default 0.5: "k_B halved").
+    pub hardening: Option<f64>,
+}
+
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SelfAvoidanceConfig {
+    /// WCA strength ε. Default: scaled to the stretching stiffness (see `default_epsilon`).
+    pub epsilon: Option<f64>,
+    /// WCA diameter σ (default h).
+    pub sigma: Option<f64>,
+    /// Verlet skin (default 0.3).
+    pub skin: Option<f64>,
+    /// Pairs closer than this fraction of σ stop the run (default 0.5).
+    pub overlap_limit: Option<f64>,
+}
+
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WallConfig {
+    /// Wall WCA σ_w (default h/2).
+    pub sigma: Option<f64>,
+    /// Wall WCA ε_w (default: the self-avoidance ε).
+    pub epsilon: Option<f64>,
+    /// Initial radius (default: rim radius + wall cut-off + 0.5, no bead feels the wall).
+    pub r_start: Option<f64>,
+    /// Shrinking speed dR/dt (default 0.05).
+    pub speed: Option<f64>,
+}
+
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DynamicsConfig {
+    /// Time step (default: half of the stability estimate).
+    pub dt: Option<f64>,
+    pub temperature: Option<f64>,
+    /// Langevin damping rate γ (default 1).
+    pub gamma: Option<f64>,
+    pub seed: Option<u64>,
+    /// Amplitude of the initial out-of-plane perturbation (default 0.05).
+    pub perturbation: Option<f64>,
+}
+
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StopConfig {
+    pub r_wall: Option<f64>,
+    pub d1: Option<f64>,
+    pub p_star: Option<f64>,
+    /// Hard limit on the number of steps (default: none).
+    pub max_steps: Option<u64>,
+}
+
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HoldConfig {
+    pub r_wall: Option<f64>,
+    pub d1: Option<f64>,
+    /// Relaxation steps (the most, when `ke_tol` is given).
+    pub steps: u64,
+    /// End the hold early once the kinetic energy per bead is below this.
+    pub ke_tol: Option<f64>,
+    /// Steps at the end of the hold over which the relaxed pressure is averaged (default
+    /// min(1000, steps/2)).
+    pub average_steps: Option<u64>,
+}
+
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputConfig {
+    pub thermo_every: Option<u64>,
+    pub snapshot_every: Option<u64>,
+    pub checkpoint_every: Option<u64>,
+    /// How many checkpoints to keep (default 3).
+    pub checkpoint_keep: Option<usize>,
+}
+
+/// How the run ends.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Stop {
+    Radius(f64),
+    PStar(f64),
+}
+
+/// Default WCA strength: ε = k·σ²/72, so the WCA curvature at its minimum, 72ε/r_min² ≈
+/// 57ε/σ², is 0.8 of the bond spring k. The plain model's ε = 1 is far softer than a sheet with
+/// k ~ 10⁴: beads are pressed into triangles. See docs/robustness.md.
+pub fn default_epsilon(k_lattice: f64, sigma: f64) -> f64 {
+    k_lattice * sigma * sigma / 72.0
+}
+
+/// Number of beads of a disc, without building it.
+pub fn bead_count(r0: f64, h: f64) -> usize {
+    crate::sheet::disc_sites(r0 + h).0.len()
+}
+
+impl Config {
+    pub fn from_toml(text: &str) -> Result<Config, String> {
+        toml::from_str(text).map_err(|e| e.to_string())
+    }
+
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(self).expect("config serialises")
+    }
+
+    pub fn h(&self) -> f64 {
+        self.sheet.h.unwrap_or(0.9)
+    }
+
+    /// The moduli of a resolved config.
+    pub fn moduli(&self) -> Moduli {
+        let h = self.h();
+        let ks = self.material.k_stretch.expect("resolved");
+        match self.material.moduli.unwrap_or_default() {
+            ModuliKind::Continuum => Moduli::from_continuum(self.material.k_bend, ks, h),
+            ModuliKind::Lattice => Moduli::from_lattice(self.material.k_bend, ks, h),
+        }
+    }
+
+    pub fn stop(&self) -> Stop {
+        let n = bead_count(self.sheet.r0, self.h());
+        match (self.stop.r_wall, self.stop.d1, self.stop.p_star) {
+            (Some(r), _, _) => Stop::Radius(r),
+            (_, Some(d), _) => Stop::Radius(radius_for_d1(n, self.h(), d)),
+            (_, _, Some(p)) => Stop::PStar(p),
+            _ => unreachable!("resolved config has a stop condition"),
+        }
+    }
+
+    /// Hash of everything that determines the trajectory (not output intervals or the stop).
+    pub fn physics_hash(&self) -> [u8; 32] {
+        let mut c = self.clone();
+        c.output = OutputConfig::default();
+        c.stop = StopConfig::default();
+        Sha256::digest(c.to_toml().as_bytes()).into()
+    }
+
+    /// Validates every value and fills in every default.
+    pub fn resolve(&self) -> Result<Config, ConfigError> {
+        let mut c = self.clone();
+        let pos = |key: &str, v: f64| -> Result<f64, ConfigError> {
+            if v.is_finite() && v > 0.0 {
+                Ok(v)
+            } else {
+                Err(bad(key, v, "must be a positive finite number"))
+            }
+        };
+        let nonneg = |key: &str, v: f64| -> Result<f64, ConfigError> {
+            if v.is_finite() && v >= 0.0 {
+                Ok(v)
+            } else {
+                Err(bad(key, v, "must be a finite number ≥ 0"))
+            }
+        };
+
+        // Sheet.
+        let h = c.sheet.h.unwrap_or(0.9);
+        if !(h > 0.0 && h < 3f64.sqrt()) {
+            return Err(bad("sheet.h", h, "must lie in (0, √3): the bead diameter, in bond lengths, below the second-neighbour distance"));
+        }
+        c.sheet.h = Some(h);
+        let r0 = c.sheet.r0;
+        if !(r0.is_finite() && r0 >= 1.0) {
+            return Err(bad("sheet.r0", r0, "must be ≥ 1 (a smaller disc has no hinge)"));
+        }
+        if r0 > 5000.0 {
+            return Err(bad("sheet.r0", r0, "must be ≤ 5000 (about 10⁸ beads)"));
+        }
+        let n = bead_count(r0, h);
+
+        // Material.
+        let m = &mut c.material;
+        pos("material.k_bend", m.k_bend)?;
+        let kind = m.moduli.unwrap_or_default();
+        m.moduli = Some(kind);
+        let ks = match m.k_stretch {
+            Some(v) => pos("material.k_stretch", v)?,
+            None => {
+                let ks = k_stretch_from_k_bend(
+                    match kind {
+                        ModuliKind::Continuum => m.k_bend,
+                        ModuliKind::Lattice => 3f64.sqrt() / 2.0 * m.k_bend,
+                    },
+                    h,
+                );
+                match kind {
+                    ModuliKind::Continuum => ks,
+                    ModuliKind::Lattice => 3f64.sqrt() / 2.0 * ks,
+                }
+            }
+        };
+        m.k_stretch = Some(ks);
+        let plastic = m.plastic.unwrap_or(false);
+        m.plastic = Some(plastic);
+        let ya = m.yield_angle_deg.unwrap_or(10.0);
+        if !(ya > 0.0 && ya < 180.0) {
+            return Err(bad("material.yield_angle_deg", ya, "must lie in (0, 180) degrees"));
+        }
+        m.yield_angle_deg = Some(ya);
+        let hard = m.hardening.unwrap_or(0.5);
+        if !(hard > 0.0 && hard <= 1.0) {
+            return Err(bad("material.hardening", hard, "must lie in (0, 1]: the stiffness ratio beyond yield"));
+        }
+        m.hardening = Some(hard);
+        let moduli = c.moduli();
+
+        // Self-avoidance.
+        let sa = &mut c.self_avoidance;
+        let sigma = match sa.sigma {
+            Some(s) => pos("self_avoidance.sigma", s)?,
+            None => h,
+        };
+        if sigma >= 3f64.sqrt() / 2f64.powf(1.0 / 6.0) {
+            return Err(bad("self_avoidance.sigma", sigma, "must be < 1.543 so that second neighbours of the flat sheet do not interact"));
+        }
+        sa.sigma = Some(sigma);
+        let eps = match sa.epsilon {
+            Some(e) => pos("self_avoidance.epsilon", e)?,
+            None => default_epsilon(moduli.k_lattice, sigma),
+        };
+        sa.epsilon = Some(eps);
+        let skin = sa.skin.unwrap_or(0.3);
+        if !(skin > 0.0 && skin <= 2.0) {
+            return Err(bad("self_avoidance.skin", skin, "must lie in (0, 2]"));
+        }
+        sa.skin = Some(skin);
+        let ol = sa.overlap_limit.unwrap_or(0.5);
+        if !(ol >= 0.0 && ol < 1.0) {
+            return Err(bad("self_avoidance.overlap_limit", ol, "must lie in [0, 1): a fraction of σ"));
+        }
+        sa.overlap_limit = Some(ol);
+
+        // Wall.
+        let w = &mut c.wall;
+        let sw = match w.sigma {
+            Some(s) => pos("wall.sigma", s)?,
+            None => h / 2.0,
+        };
+        w.sigma = Some(sw);
+        let ew = match w.epsilon {
+            Some(e) => pos("wall.epsilon", e)?,
+            None => eps,
+        };
+        w.epsilon = Some(ew);
+        let rim = crate::sheet::disc_sites(r0 + h)
+            .0
+            .iter()
+            .map(|p| p.length())
+            .fold(0.0, f64::max);
+        let perturbation = c.dynamics.perturbation.unwrap_or(0.05);
+        let wall_rc = 2f64.powf(1.0 / 6.0) * sw;
+        let r_min_start = (rim * rim + perturbation * perturbation).sqrt() + wall_rc;
+        let r_start = match w.r_start {
+            Some(r) => {
+                if !(r.is_finite() && r > r_min_start) {
+                    return Err(bad("wall.r_start", r, format!("must be > {r_min_start:.4}: the rim (at {rim:.4}) must start outside the wall's reach")));
+                }
+                r
+            }
+            None => r_min_start + 0.5,
+        };
+        w.r_start = Some(r_start);
+        w.speed = Some(pos("wall.speed", w.speed.unwrap_or(0.05))?);
+
+        // Dynamics.
+        let d = &mut c.dynamics;
+        let dt_max = moduli.dt_max();
+        let dt = match d.dt {
+            Some(dt) => {
+                if !(dt > 0.0 && dt <= dt_max) {
+                    return Err(bad("dynamics.dt", dt, format!("must lie in (0, {dt_max:.5}]: dt_max = 2/√(6k) is the flat sheet's stability limit for k = {:.4}", moduli.k_lattice)));
+                }
+                dt
+            }
+            None => 0.5 * dt_max,
+        };
+        d.dt = Some(dt);
+        d.temperature = Some(nonneg("dynamics.temperature", d.temperature.unwrap_or(0.0))?);
+        d.gamma = Some(nonneg("dynamics.gamma", d.gamma.unwrap_or(1.0))?);
+        d.seed = Some(d.seed.unwrap_or(1));
+        d.perturbation = Some(nonneg("dynamics.perturbation", perturbation)?);
+        if perturbation > 0.5 {
+            return Err(bad("dynamics.perturbation", perturbation, "must be ≤ 0.5 (bond lengths)"));
+        }
+
+        // Stop.
+        let s = &c.stop;
+        let given = [s.r_wall.is_some(), s.d1.is_some(), s.p_star.is_some()];
+        if given.iter().filter(|&&g| g).count() != 1 {
+            return Err(bad("stop", format!("{{ r_wall = {:?}, d1 = {:?}, p_star = {:?} }}", s.r_wall, s.d1, s.p_star), "give exactly one of r_wall, d1, p_star"));
+        }
+        let d1_start = d1_of(n, h, r_start);
+        if let Some(r) = s.r_wall {
+            pos("stop.r_wall", r)?;
+            if r >= r_start {
+                return Err(bad("stop.r_wall", r, format!("must be < wall.r_start = {r_start:.4}: the stop condition is already met")));
+            }
+        }
+        if let Some(d1) = s.d1 {
+            pos("stop.d1", d1)?;
+            if d1 <= d1_start {
+                return Err(bad("stop.d1", d1, format!("must be > {d1_start:.3e}, the density at wall.r_start: the stop condition is already met")));
+            }
+            if d1 >= 1.0 {
+                return Err(bad("stop.d1", d1, "must be < 1 (D1 = 1 fills the sphere with bead volume)"));
+            }
+        }
+        if let Some(p) = s.p_star {
+            pos("stop.p_star", p)?;
+        }
+        if s.max_steps == Some(0) {
+            return Err(bad("stop.max_steps", 0, "must be ≥ 1"));
+        }
+
+        // Holds, ordered by decreasing radius.
+        for (k, hold) in c.hold.iter_mut().enumerate() {
+            let key = |f: &str| format!("hold[{k}].{f}");
+            let r = match (hold.r_wall, hold.d1) {
+                (Some(r), None) => {
+                    pos(&key("r_wall"), r)?;
+                    r
+                }
+                (None, Some(d1)) => {
+                    if !(d1 > d1_start && d1 < 1.0) {
+                        return Err(bad(&key("d1"), d1, format!("must lie in ({d1_start:.3e}, 1)")));
+                    }
+                    radius_for_d1(n, h, d1)
+                }
+                _ => return Err(bad(&key("r_wall"), format!("{:?} with d1 = {:?}", hold.r_wall, hold.d1), "give exactly one of r_wall, d1")),
+            };
+            if r >= r_start {
+                return Err(bad(&key("r_wall"), r, format!("must be < wall.r_start = {r_start:.4}")));
+            }
+            hold.r_wall = Some(r);
+            hold.d1 = None;
+            if hold.steps == 0 {
+                return Err(bad(&key("steps"), 0, "must be ≥ 1"));
+            }
+            if let Some(t) = hold.ke_tol {
+                pos(&key("ke_tol"), t)?;
+            }
+            let avg = hold.average_steps.unwrap_or((hold.steps / 2).clamp(1, 1000));
+            if avg == 0 || avg > hold.steps {
+                return Err(bad(&key("average_steps"), avg, format!("must lie in [1, steps = {}]", hold.steps)));
+            }
+            hold.average_steps = Some(avg);
+        }
+        c.hold.sort_by(|a, b| b.r_wall.partial_cmp(&a.r_wall).unwrap());
+
+        // Output.
+        let o = &mut c.output;
+        for (key, v, def) in [
+            ("output.thermo_every", &mut o.thermo_every, 1000),
+            ("output.snapshot_every", &mut o.snapshot_every, 20000),
+            ("output.checkpoint_every", &mut o.checkpoint_every, 50000),
+        ] {
+            let val = v.unwrap_or(def);
+            if val == 0 {
+                return Err(bad(key, 0, "must be ≥ 1 (steps)"));
+            }
+            *v = Some(val);
+        }
+        let keep = o.checkpoint_keep.unwrap_or(3);
+        if keep == 0 {
+            return Err(bad("output.checkpoint_keep", 0, "must be ≥ 1"));
+        }
+        o.checkpoint_keep = Some(keep);
+        Ok(c)
+    }
+}
+
+/// D1 = N (h/2)³ / R³.
+pub fn d1_of(n: usize, h: f64, r: f64) -> f64 {
+    n as f64 * (h / 2.0).powi(3) / r.powi(3)
+}
+
+/// The wall radius at which D1 reaches `d1`.
+pub fn radius_for_d1(n: usize, h: f64, d1: f64) -> f64 {
+    (n as f64 / d1).cbrt() * h / 2.0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MIN: &str = "[sheet]\nr0 = 10\n[material]\nk_bend = 100\n[stop]\nd1 = 0.3\n";
+
+    #[test]
+    fn resolved_config_reads_back_to_itself() {
+        let c = Config::from_toml(MIN).unwrap().resolve().unwrap();
+        let again = Config::from_toml(&c.to_toml()).unwrap();
+        assert_eq!(c, again);
+        assert_eq!(again.resolve().unwrap(), c);
+    }
+
+    #[test]
+    fn unknown_key_is_refused() {
+        let e = Config::from_toml(&format!("{MIN}[dynamics]\ntemprature = 1\n")).unwrap_err();
+        assert!(e.contains("temprature"), "{e}");
+    }
+
+    #[test]
+    fn hash_ignores_output_but_not_physics() {
+        let a = Config::from_toml(MIN).unwrap().resolve().unwrap();
+        let mut b = a.clone();
+        b.output.thermo_every = Some(7);
+        assert_eq!(a.physics_hash(), b.physics_hash());
+        b.dynamics.seed = Some(99);
+        assert_ne!(a.physics_hash(), b.physics_hash());
+    }
+}

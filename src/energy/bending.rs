@@ -1,0 +1,216 @@
+//! Dihedral bending κ̃(1 − cos(θ − θ_p)) of every hinge; θ_p = 0 for an elastic sheet, where the
+//! term is Seung & Nelson's κ̃(1 − n₁·n₂). With plasticity each hinge carries (θ_p, φ_c), updated
+//! by the return map of [`super::plasticity`].
+//!
+//! Forces are scattered hinge by hinge, one colour of the topology at a time: within a colour no
+//! two hinges share a bead, so the scatter is parallel, free of atomics, and every bead sums its
+//! hinge forces in colour order whatever the number of threads.
+
+use super::dihedral::hinge_geometry;
+use super::plasticity::PlasticLaw;
+use super::{EnergyTerm, Fault};
+use crate::par::{det_sum, SharedMut};
+use crate::sheet::Topology;
+use crate::Vec3;
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+#[derive(Debug, Clone)]
+pub struct Bending {
+    /// Lattice dihedral constant κ̃.
+    pub kappa: f64,
+    /// The plastic law, or `None` for an elastic sheet.
+    pub plastic: Option<PlasticLaw>,
+    /// Plastic rest angle per hinge (topology order); empty when elastic.
+    pub theta_p: Vec<f64>,
+    /// Current yield angle φ_c per hinge; empty when elastic.
+    pub yield_now: Vec<f64>,
+}
+
+impl Bending {
+    pub fn new(kappa: f64, plastic: Option<PlasticLaw>, hinges: usize) -> Self {
+        let (theta_p, yield_now) = match plastic {
+            Some(law) => (vec![0.0; hinges], vec![law.yield_angle; hinges]),
+            None => (Vec::new(), Vec::new()),
+        };
+        Bending { kappa, plastic, theta_p, yield_now }
+    }
+
+    #[inline(always)]
+    fn rest(&self, h: usize) -> f64 {
+        if self.theta_p.is_empty() {
+            0.0
+        } else {
+            self.theta_p[h]
+        }
+    }
+
+    /// Energy of hinge h (0 for a degenerate hinge, whose angle is undefined).
+    #[inline(always)]
+    pub fn hinge_energy(&self, topo: &Topology, x: &[Vec3], h: usize) -> f64 {
+        let [a, b, c, d] = topo.hinges[h].map(|k| x[k as usize]);
+        match hinge_geometry(a, b, c, d) {
+            Some(g) => {
+                let tp = self.rest(h);
+                let (sp, cp) = tp.sin_cos();
+                self.kappa * (1.0 - (g.cos * cp + g.sin * sp))
+            }
+            None => 0.0,
+        }
+    }
+
+    /// Hinge angles θ in topology order.
+    pub fn hinge_angles(&self, topo: &Topology, x: &[Vec3]) -> Vec<f64> {
+        (0..topo.hinges.len())
+            .into_par_iter()
+            .map(|h| {
+                let [a, b, c, d] = topo.hinges[h].map(|k| x[k as usize]);
+                hinge_geometry(a, b, c, d).map_or(0.0, |g| g.theta())
+            })
+            .collect()
+    }
+
+    /// Adds the bending forces; with `plastic_update` applies the return map first.
+    pub fn add_forces_checked(
+        &mut self,
+        topo: &Topology,
+        x: &[Vec3],
+        f: &mut [Vec3],
+        plastic_update: bool,
+    ) -> Result<(), Fault> {
+        let kappa = self.kappa;
+        let law = if plastic_update { self.plastic } else { None };
+        let fp = SharedMut(f.as_mut_ptr());
+        let bad = AtomicUsize::new(usize::MAX);
+        let elastic = self.theta_p.is_empty();
+        let tp = SharedMut(self.theta_p.as_mut_ptr());
+        let yn = SharedMut(self.yield_now.as_mut_ptr());
+        for range in &topo.hinge_colors {
+            topo.hinges[range.clone()]
+                .par_iter()
+                .with_min_len(256)
+                .enumerate()
+                .for_each(|(k, hinge)| {
+                    let h = range.start + k;
+                    let [ia, ib, ic, id] = hinge.map(|i| i as usize);
+                    let Some(g) = hinge_geometry(x[ia], x[ib], x[ic], x[id]) else {
+                        bad.fetch_min(h, Ordering::Relaxed);
+                        return;
+                    };
+                    // dE/dθ = κ̃ sin(θ − θ_p).
+                    let de = if elastic {
+                        kappa * g.sin
+                    } else {
+                        // SAFETY: hinge h is visited by exactly one task.
+                        let (theta_p, yield_now) = unsafe { (tp.get(h), yn.get(h)) };
+                        if let Some(law) = law {
+                            law.return_map(g.theta(), theta_p, yield_now);
+                        }
+                        let (sp, cp) = theta_p.sin_cos();
+                        kappa * (g.sin * cp - g.cos * sp)
+                    };
+                    // SAFETY: within a colour no two hinges share a bead.
+                    unsafe {
+                        *fp.get(ia) -= g.grad[0] * de;
+                        *fp.get(ib) -= g.grad[1] * de;
+                        *fp.get(ic) -= g.grad[2] * de;
+                        *fp.get(id) -= g.grad[3] * de;
+                    }
+                });
+        }
+        match bad.into_inner() {
+            usize::MAX => Ok(()),
+            hinge => Err(Fault::DegenerateTriangle { hinge }),
+        }
+    }
+}
+
+impl EnergyTerm for Bending {
+    fn name(&self) -> &'static str {
+        "bending"
+    }
+
+    fn energy(&self, topo: &Topology, x: &[Vec3]) -> f64 {
+        det_sum(topo.hinges.len(), |h| self.hinge_energy(topo, x, h))
+    }
+
+    /// Forces at the frozen plastic state (no return map).
+    fn add_forces(&self, topo: &Topology, x: &[Vec3], f: &mut [Vec3]) {
+        // The frozen-state force never mutates the state, so a clone-free path is possible, but
+        // this entry point is for checks; the integrator uses `add_forces_checked`.
+        let mut me = self.clone();
+        let _ = me.add_forces_checked(topo, x, f, false);
+    }
+
+    /// Half of each hinge's energy to each bead of its shared edge, where the fold lives.
+    fn add_bead_energies(&self, topo: &Topology, x: &[Vec3], e: &mut [f64]) {
+        for (h, hinge) in topo.hinges.iter().enumerate() {
+            let eh = 0.5 * self.hinge_energy(topo, x, h);
+            e[hinge[1] as usize] += eh;
+            e[hinge[2] as usize] += eh;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::energy::testing::*;
+    use crate::sheet::Sheet;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(16))]
+        #[test]
+        fn elastic_forces_are_minus_gradient(seed in 0u64..1000, amp in 0.05f64..0.4) {
+            let s = Sheet::disc(2.5);
+            let x = crate::system::jiggled(&s.flat, amp, seed);
+            let t = Bending::new(11.0, None, s.topology.hinges.len());
+            prop_assert!(fd_error(&t, &s.topology, &x, 1e-6) < 1e-6);
+            let (sum, tot) = bead_energies_sum(&t, &s.topology, &x);
+            prop_assert!((sum - tot).abs() <= 1e-12 * tot.abs().max(1.0));
+        }
+
+        #[test]
+        fn plastic_forces_are_minus_gradient(seed in 0u64..1000, amp in 0.05f64..0.4) {
+            let s = Sheet::disc(2.5);
+            let x = crate::system::jiggled(&s.flat, amp, seed);
+            let law = PlasticLaw { yield_angle: 0.05, hardening: 0.5 };
+            let mut t = Bending::new(11.0, Some(law), s.topology.hinges.len());
+            // Yield the hinges at x, then check the frozen-state forces at x.
+            let mut f = vec![Vec3::ZERO; x.len()];
+            t.add_forces_checked(&s.topology, &x, &mut f, true).unwrap();
+            prop_assert!(t.theta_p.iter().any(|&p| p != 0.0));
+            let y = crate::system::jiggled(&x, 0.05, seed + 1);
+            prop_assert!(fd_error(&t, &s.topology, &y, 1e-6) < 1e-6);
+        }
+    }
+
+    #[test]
+    fn flat_sheet_has_no_bending() {
+        let s = Sheet::disc(4.5);
+        let t = Bending::new(1e3, None, s.topology.hinges.len());
+        assert_eq!(t.energy(&s.topology, &s.flat), 0.0);
+        let mut f = vec![Vec3::ZERO; s.beads()];
+        t.add_forces(&s.topology, &s.flat, &mut f);
+        assert!(f.iter().all(|v| v.length() == 0.0));
+    }
+
+    /// A single hinge folded by t has energy κ̃(1 − cos t) exactly.
+    #[test]
+    fn single_hinge_energy() {
+        let s = Sheet::disc(1.0);
+        let t = Bending::new(7.0, None, s.topology.hinges.len());
+        let h = s.topology.hinges[0];
+        let axis = (s.flat[h[2] as usize] - s.flat[h[1] as usize]).normalize();
+        let b = s.flat[h[1] as usize];
+        for ang in [0.1, 0.7, 2.0] {
+            let mut x = vec![Vec3::ZERO; s.beads()];
+            x.copy_from_slice(&s.flat);
+            let rot = glam::DQuat::from_axis_angle(axis, ang);
+            x[h[3] as usize] = b + rot * (x[h[3] as usize] - b);
+            let e = t.hinge_energy(&s.topology, &x, 0);
+            assert!((e - 7.0 * (1.0 - ang.cos())).abs() < 1e-12);
+        }
+    }
+}

@@ -1,0 +1,141 @@
+//! Plastic hinges: bilinear hardening of the hinge angle, as a per-hinge return map.
+//!
+//! State of a hinge: its plastic rest angle θ_p and its current yield angle φ_c (initially the
+//! yield angle θ_y). The elastic part of the hinge angle is φ = θ − θ_p and the bending energy is
+//! κ̃(1 − cos φ), so the moment is M = κ̃ sin φ ≈ κ̃ φ.
+//!
+//! * Elastic while |φ| ≤ φ_c: θ_p and φ_c do not change; loading and unloading follow slope κ̃.
+//! * Plastic loading, |φ| > φ_c after a position update: of the excess e = |φ| − φ_c, the share
+//!   (1 − s) becomes permanent and the yield angle hardens by the rest,
+//!   θ_p ← θ_p + sign(φ)(1 − s)e,  φ_c ← φ_c + s·e,
+//!   so that |φ| = φ_c again and dM/dθ = s·κ̃ beyond yield: with s = 1/2 the paper's "k_B halved
+//!   beyond the yield angle".
+//! * Unloading is elastic at the full κ̃ and leaves the rest angle θ_p; reloading in the same
+//!   direction is elastic up to the previous maximum angle, where |φ| = φ_c; loading in the
+//!   opposite direction yields at φ = −φ_c (isotropic hardening).
+//!
+//! The map is exact for any increment that is monotonic within a step, and it is applied once per
+//! step, after the position update and before the forces are evaluated.
+
+/// Parameters of the plastic law.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlasticLaw {
+    /// Initial yield angle θ_y (radians).
+    pub yield_angle: f64,
+    /// Stiffness ratio s beyond yield (1/2 in the paper).
+    pub hardening: f64,
+}
+
+/// Per-hinge plastic state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlasticState {
+    pub theta_p: f64,
+    pub yield_now: f64,
+}
+
+/// Wraps an angle into (−π, π].
+#[inline(always)]
+pub fn wrap(a: f64) -> f64 {
+    let t = std::f64::consts::TAU;
+    let mut r = a % t;
+    if r > std::f64::consts::PI {
+        r -= t;
+    } else if r <= -std::f64::consts::PI {
+        r += t;
+    }
+    r
+}
+
+impl PlasticLaw {
+    pub fn initial(&self) -> PlasticState {
+        PlasticState { theta_p: 0.0, yield_now: self.yield_angle }
+    }
+
+    /// The return map for a hinge now at angle θ; returns whether it yielded.
+    #[inline(always)]
+    pub fn return_map(&self, theta: f64, theta_p: &mut f64, yield_now: &mut f64) -> bool {
+        let phi = wrap(theta - *theta_p);
+        let excess = phi.abs() - *yield_now;
+        if excess > 0.0 {
+            *theta_p += phi.signum() * (1.0 - self.hardening) * excess;
+            *yield_now += self.hardening * excess;
+            true
+        } else {
+            false
+        }
+    }
+
+    /// The elastic angle φ(θ) of the analytic bilinear curve for a loading history given as the
+    /// list of turning points of θ (starting from a flat, virgin hinge); used by tests and docs.
+    pub fn analytic_elastic_angle(&self, path: &[f64]) -> f64 {
+        let mut st = self.initial();
+        let mut prev = 0.0;
+        for &t in path {
+            // Between turning points θ is monotonic: elastic until |φ| reaches φ_c, then
+            // hardening at slope s.
+            let phi_end = t - st.theta_p;
+            if phi_end.abs() > st.yield_now && (t - prev).signum() == phi_end.signum() {
+                let e = phi_end.abs() - st.yield_now;
+                st.theta_p += phi_end.signum() * (1.0 - self.hardening) * e;
+                st.yield_now += self.hardening * e;
+            }
+            prev = t;
+        }
+        prev - st.theta_p
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bilinear_loading_unloading_reloading() {
+        let law = PlasticLaw { yield_angle: 0.2, hardening: 0.5 };
+        let mut st = law.initial();
+        let mut drive = |t: f64, st: &mut PlasticState| {
+            law.return_map(t, &mut st.theta_p, &mut st.yield_now);
+            t - st.theta_p
+        };
+        // Elastic below yield.
+        assert_eq!(drive(0.15, &mut st), 0.15);
+        // Load to 0.6 in small steps: φ = θ_y + s(θ − θ_y).
+        let mut t = 0.15;
+        while t < 0.6 {
+            t += 0.001;
+            drive(t, &mut st);
+        }
+        let phi = t - st.theta_p;
+        assert!((phi - (0.2 + 0.5 * (t - 0.2))).abs() < 1e-12);
+        // Unload to 0: elastic, permanent set θ_p = (1 − s)(θ_max − θ_y).
+        let tmax = t;
+        assert_eq!(drive(0.0, &mut st), -st.theta_p);
+        assert!((st.theta_p - 0.5 * (tmax - 0.2)).abs() < 1e-12);
+        // Reload: elastic up to the earlier maximum...
+        assert!(!law.return_map(tmax - 1e-9, &mut st.theta_p.clone(), &mut st.yield_now.clone()));
+        // ...and yielding beyond it.
+        assert!(law.return_map(tmax + 1e-3, &mut st.theta_p.clone(), &mut st.yield_now.clone()));
+    }
+
+    #[test]
+    fn one_big_step_equals_many_small_ones() {
+        let law = PlasticLaw { yield_angle: 0.17, hardening: 0.5 };
+        let mut a = law.initial();
+        law.return_map(0.9, &mut a.theta_p, &mut a.yield_now);
+        let mut b = law.initial();
+        for k in 1..=900 {
+            law.return_map(k as f64 * 0.001, &mut b.theta_p, &mut b.yield_now);
+        }
+        assert!((a.theta_p - b.theta_p).abs() < 1e-12);
+        assert!((a.yield_now - b.yield_now).abs() < 1e-12);
+    }
+
+    #[test]
+    fn wrap_range() {
+        for a in [-7.0, -3.2, -1.0, 0.0, 2.0, 3.15, 9.0] {
+            let w = wrap(a);
+            assert!(w > -std::f64::consts::PI && w <= std::f64::consts::PI);
+            assert!(((a - w) / std::f64::consts::TAU).fract().abs() < 1e-12);
+        }
+    }
+}

@@ -1,0 +1,282 @@
+//! The crumple state file: one binary format for checkpoints and snapshots.
+//!
+//! Layout (version 1, all little-endian):
+//!
+//! | bytes | content |
+//! |---|---|
+//! | 8 | magic `CRUMPLE\0` |
+//! | 4 | version (u32) = 1 |
+//! | 4 | kind (u32): 0 checkpoint, 1 snapshot |
+//! | 32 | SHA-256 of the physics part of the resolved config |
+//! | 8 | step (u64) |
+//! | 8 | N beads (u64) |
+//! | 8 | M plastic hinges (u64; 0 for an elastic sheet) |
+//! | 8 | wall radius (f64) |
+//! | 4 + 4 | protocol phase (u32: 0 compress, 1 hold, 2 finished), stage (u32) |
+//! | 8 + 8 + 8 + 8 | steps held (u64), block pressure sum (f64), block count (u64), last block mean (f64, NaN if none) |
+//! | 8 + 8 | thermo window: pressure sum (f64), steps (u64) |
+//! | 24·N | positions x, y, z (f64) in bead order |
+//! | 24·N | velocities |
+//! | 8·M | plastic rest angles θ_p (f64), hinge order of the topology |
+//! | 8·M | current yield angles φ_c (f64) |
+//! | 32 | SHA-256 of everything above |
+//!
+//! From numpy: `np.frombuffer(b, '<f8', count=3*N, offset=136).reshape(N, 3)` are the positions.
+
+use crate::integrate::{Phase, ProtocolState};
+use crate::Vec3;
+use sha2::{Digest, Sha256};
+use std::path::Path;
+
+pub const MAGIC: &[u8; 8] = b"CRUMPLE\0";
+pub const VERSION: u32 = 1;
+/// Byte offset of the positions.
+pub const HEADER_BYTES: usize = 136;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    Checkpoint,
+    Snapshot,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct SavedState {
+    pub kind: Kind,
+    pub config_hash: [u8; 32],
+    pub step: u64,
+    pub protocol: ProtocolState,
+    pub window_sum: f64,
+    pub window_n: u64,
+    pub x: Vec<Vec3>,
+    pub v: Vec<Vec3>,
+    pub theta_p: Vec<f64>,
+    pub yield_now: Vec<f64>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum StateError {
+    #[error("{path}: {source}")]
+    Io { path: String, source: std::io::Error },
+    #[error("{path}: not a crumple state file (bad magic)")]
+    Magic { path: String },
+    #[error("{path}: state file version {found}, this crumple reads version {VERSION}")]
+    Version { path: String, found: u32 },
+    #[error("{path}: truncated or corrupt (size or checksum mismatch)")]
+    Corrupt { path: String },
+}
+
+struct W(Vec<u8>);
+impl W {
+    fn u32(&mut self, v: u32) {
+        self.0.extend_from_slice(&v.to_le_bytes());
+    }
+    fn u64(&mut self, v: u64) {
+        self.0.extend_from_slice(&v.to_le_bytes());
+    }
+    fn f64(&mut self, v: f64) {
+        self.0.extend_from_slice(&v.to_le_bytes());
+    }
+}
+
+struct R<'a>(&'a [u8], usize);
+impl R<'_> {
+    fn take<const K: usize>(&mut self) -> Option<[u8; K]> {
+        let s = self.0.get(self.1..self.1 + K)?;
+        self.1 += K;
+        s.try_into().ok()
+    }
+    fn u32(&mut self) -> Option<u32> {
+        self.take().map(u32::from_le_bytes)
+    }
+    fn u64(&mut self) -> Option<u64> {
+        self.take().map(u64::from_le_bytes)
+    }
+    fn f64(&mut self) -> Option<f64> {
+        self.take().map(f64::from_le_bytes)
+    }
+}
+
+impl SavedState {
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let n = self.x.len();
+        let m = self.theta_p.len();
+        let mut w = W(Vec::with_capacity(HEADER_BYTES + 48 * n + 16 * m + 32));
+        w.0.extend_from_slice(MAGIC);
+        w.u32(VERSION);
+        w.u32(match self.kind {
+            Kind::Checkpoint => 0,
+            Kind::Snapshot => 1,
+        });
+        w.0.extend_from_slice(&self.config_hash);
+        w.u64(self.step);
+        w.u64(n as u64);
+        w.u64(m as u64);
+        let p = &self.protocol;
+        w.f64(p.radius);
+        w.u32(match p.phase {
+            Phase::Compress => 0,
+            Phase::Hold => 1,
+            Phase::Finished => 2,
+        });
+        w.u32(p.stage as u32);
+        w.u64(p.held);
+        w.f64(p.block_sum);
+        w.u64(p.block_n);
+        w.f64(p.last_block_mean.unwrap_or(f64::NAN));
+        w.f64(self.window_sum);
+        w.u64(self.window_n);
+        debug_assert_eq!(w.0.len(), HEADER_BYTES);
+        for a in [&self.x, &self.v] {
+            for q in a.iter() {
+                w.f64(q.x);
+                w.f64(q.y);
+                w.f64(q.z);
+            }
+        }
+        for a in [&self.theta_p, &self.yield_now] {
+            for &q in a.iter() {
+                w.f64(q);
+            }
+        }
+        let digest = Sha256::digest(&w.0);
+        w.0.extend_from_slice(&digest);
+        w.0
+    }
+
+    pub fn from_bytes(b: &[u8], path: &str) -> Result<Self, StateError> {
+        let corrupt = || StateError::Corrupt { path: path.into() };
+        if b.len() < 16 || &b[..8] != MAGIC {
+            return Err(StateError::Magic { path: path.into() });
+        }
+        let mut r = R(b, 8);
+        let version = r.u32().ok_or_else(corrupt)?;
+        if version != VERSION {
+            return Err(StateError::Version { path: path.into(), found: version });
+        }
+        if b.len() < HEADER_BYTES + 32 {
+            return Err(corrupt());
+        }
+        let (body, digest) = b.split_at(b.len() - 32);
+        if Sha256::digest(body).as_slice() != digest {
+            return Err(corrupt());
+        }
+        let mut read = || -> Option<SavedState> {
+            let kind = match r.u32()? {
+                0 => Kind::Checkpoint,
+                1 => Kind::Snapshot,
+                _ => return None,
+            };
+            let config_hash = r.take::<32>()?;
+            let step = r.u64()?;
+            let n = r.u64()? as usize;
+            let m = r.u64()? as usize;
+            if body.len() != HEADER_BYTES + 48 * n + 16 * m {
+                return None;
+            }
+            let radius = r.f64()?;
+            let phase = match r.u32()? {
+                0 => Phase::Compress,
+                1 => Phase::Hold,
+                2 => Phase::Finished,
+                _ => return None,
+            };
+            let stage = r.u32()? as usize;
+            let held = r.u64()?;
+            let block_sum = r.f64()?;
+            let block_n = r.u64()?;
+            let lbm = r.f64()?;
+            let window_sum = r.f64()?;
+            let window_n = r.u64()?;
+            let mut vecs = |k: usize| -> Option<Vec<Vec3>> {
+                (0..k).map(|_| Some(Vec3::new(r.f64()?, r.f64()?, r.f64()?))).collect()
+            };
+            let x = vecs(n)?;
+            let v = vecs(n)?;
+            let theta_p = (0..m).map(|_| r.f64()).collect::<Option<Vec<_>>>()?;
+            let yield_now = (0..m).map(|_| r.f64()).collect::<Option<Vec<_>>>()?;
+            Some(SavedState {
+                kind,
+                config_hash,
+                step,
+                protocol: ProtocolState {
+                    radius,
+                    phase,
+                    stage,
+                    held,
+                    block_sum,
+                    block_n,
+                    last_block_mean: (!lbm.is_nan()).then_some(lbm),
+                },
+                window_sum,
+                window_n,
+                x,
+                v,
+                theta_p,
+                yield_now,
+            })
+        };
+        read().ok_or_else(corrupt)
+    }
+
+    pub fn read(path: &Path) -> Result<Self, StateError> {
+        let p = path.display().to_string();
+        let b = std::fs::read(path).map_err(|source| StateError::Io { path: p.clone(), source })?;
+        Self::from_bytes(&b, &p)
+    }
+
+    pub fn write(&self, path: &Path) -> Result<(), StateError> {
+        super::write_atomic(path, &self.to_bytes())
+            .map_err(|source| StateError::Io { path: path.display().to_string(), source })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample() -> SavedState {
+        SavedState {
+            kind: Kind::Checkpoint,
+            config_hash: [7; 32],
+            step: 1234,
+            protocol: ProtocolState {
+                radius: 12.5,
+                phase: Phase::Hold,
+                stage: 2,
+                held: 17,
+                block_sum: 3.25,
+                block_n: 4,
+                last_block_mean: None,
+            },
+            window_sum: 0.5,
+            window_n: 9,
+            x: vec![Vec3::new(1.0, -2.0, 0.125), Vec3::new(f64::MIN_POSITIVE, 3.0, 4.0)],
+            v: vec![Vec3::new(0.1, 0.2, 0.3), Vec3::ZERO],
+            theta_p: vec![0.01, -0.02, 0.03],
+            yield_now: vec![0.2, 0.3, 0.4],
+        }
+    }
+
+    #[test]
+    fn round_trip_and_offsets() {
+        let s = sample();
+        let b = s.to_bytes();
+        assert_eq!(SavedState::from_bytes(&b, "t").unwrap(), s);
+        let x0 = f64::from_le_bytes(b[HEADER_BYTES..HEADER_BYTES + 8].try_into().unwrap());
+        assert_eq!(x0, 1.0);
+    }
+
+    #[test]
+    fn truncation_and_corruption_are_detected() {
+        let b = sample().to_bytes();
+        for cut in [10, 100, b.len() - 1] {
+            assert!(SavedState::from_bytes(&b[..cut], "t").is_err());
+        }
+        let mut c = b.clone();
+        c[200] ^= 1;
+        assert!(matches!(SavedState::from_bytes(&c, "t"), Err(StateError::Corrupt { .. })));
+        let mut v = b;
+        v[8] = 9;
+        assert!(matches!(SavedState::from_bytes(&v, "t"), Err(StateError::Version { found: 9, .. })));
+    }
+}

@@ -1,0 +1,132 @@
+//! CSV tables of a run (`thermo.csv`, `holds.csv`): a header line, one row per output step,
+//! floats in shortest round-trip form (bit-exact when read back by numpy or pandas).
+
+use serde::Serialize;
+use std::fs::OpenOptions;
+use std::path::{Path, PathBuf};
+
+/// One row of `thermo.csv`.
+#[derive(Debug, Clone, Serialize)]
+pub struct ThermoRow {
+    pub step: u64,
+    pub time: f64,
+    pub r_wall: f64,
+    /// Wall pressure averaged over the steps since the previous row.
+    pub pressure: f64,
+    pub p_star: f64,
+    pub d1: f64,
+    pub e_stretch: f64,
+    pub e_bend: f64,
+    pub e_wca: f64,
+    pub e_wall: f64,
+    pub e_kin: f64,
+    pub e_total: f64,
+    pub temperature: f64,
+    pub phase: &'static str,
+    pub nlist_builds: u64,
+}
+
+/// One row of `holds.csv`: the relaxed state at the end of a hold.
+#[derive(Debug, Clone, Serialize)]
+pub struct HoldRow {
+    pub stage: usize,
+    pub step: u64,
+    pub r_wall: f64,
+    pub d1: f64,
+    pub steps_held: u64,
+    pub ke_per_bead: f64,
+    pub pressure: f64,
+    pub p_star: f64,
+    pub e_stretch: f64,
+    pub e_bend: f64,
+    pub e_wca: f64,
+    pub e_wall: f64,
+}
+
+/// An append-only CSV table.
+pub struct Table {
+    path: PathBuf,
+    writer: csv::Writer<std::fs::File>,
+}
+
+impl Table {
+    /// Opens `path` for appending; writes the header if the file is new or empty.
+    pub fn open(path: &Path) -> std::io::Result<Table> {
+        let exists = path.metadata().map(|m| m.len() > 0).unwrap_or(false);
+        let file = OpenOptions::new().create(true).append(true).open(path)?;
+        let writer = csv::WriterBuilder::new().has_headers(!exists).from_writer(file);
+        Ok(Table { path: path.to_owned(), writer })
+    }
+
+    pub fn write<T: Serialize>(&mut self, row: &T) -> std::io::Result<()> {
+        self.writer.serialize(row).map_err(std::io::Error::other)
+    }
+
+    pub fn flush(&mut self) -> std::io::Result<()> {
+        self.writer.flush()?;
+        self.writer.get_ref().sync_data()
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+}
+
+/// Drops every row whose `column` (an integer step) exceeds `last`, atomically: a resumed run
+/// then appends exactly the rows the uninterrupted run would have written.
+pub fn truncate_after(path: &Path, column: &str, last: u64) -> std::io::Result<()> {
+    let Ok(text) = std::fs::read_to_string(path) else {
+        return Ok(());
+    };
+    let mut lines = text.lines();
+    let Some(header) = lines.next() else {
+        return Ok(());
+    };
+    let Some(col) = header.split(',').position(|c| c == column) else {
+        return Ok(());
+    };
+    let mut out = String::with_capacity(text.len());
+    out.push_str(header);
+    out.push('\n');
+    for line in lines {
+        let keep = line
+            .split(',')
+            .nth(col)
+            .and_then(|s| s.parse::<u64>().ok())
+            .is_some_and(|s| s <= last);
+        if keep {
+            out.push_str(line);
+            out.push('\n');
+        }
+    }
+    super::write_atomic(path, out.as_bytes())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Serialize)]
+    struct Row {
+        step: u64,
+        v: f64,
+    }
+
+    #[test]
+    fn append_truncate_append() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("t.csv");
+        let mut t = Table::open(&p).unwrap();
+        for s in 0..5 {
+            t.write(&Row { step: s * 10, v: 0.1 * s as f64 }).unwrap();
+        }
+        t.flush().unwrap();
+        drop(t);
+        truncate_after(&p, "step", 20).unwrap();
+        let mut t = Table::open(&p).unwrap();
+        t.write(&Row { step: 30, v: 9.0 }).unwrap();
+        t.flush().unwrap();
+        let text = std::fs::read_to_string(&p).unwrap();
+        assert_eq!(text, "step,v\n0,0.0\n10,0.1\n20,0.2\n30,9.0\n");
+    }
+}

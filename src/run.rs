@@ -1,0 +1,538 @@
+//! Driving a simulation: set-up from a resolved config, the step loop, output, checkpoints,
+//! resume, and the diagnosis of runs that diverge.
+
+use crate::config::{d1_of, Config, ConfigError, Stop};
+use crate::energy::plasticity::PlasticLaw;
+use crate::energy::{Bending, Energies, Fault, Model, Stretching, Wall, Wca, WcaForm};
+use crate::integrate::{Langevin, Phase, Protocol, ProtocolState, StepEvent};
+use crate::io::state::{Kind, SavedState, StateError};
+use crate::io::thermo::{truncate_after, HoldRow, Table, ThermoRow};
+use crate::rng::Noise;
+use crate::sheet::Sheet;
+use crate::system::{perturbed_flat, System};
+use crate::Vec3;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+use tracing::{info, warn};
+
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    #[error("config error: {0}")]
+    Config(#[from] ConfigError),
+    #[error("{path}: {source}")]
+    Io { path: PathBuf, source: std::io::Error },
+    #[error(transparent)]
+    State(#[from] StateError),
+    #[error("cannot resume from {path}: {reason}")]
+    Mismatch { path: PathBuf, reason: String },
+    #[error("{dir} already holds a run; continue it with `crumple run --resume {dir}`, or pass --force to overwrite it")]
+    ExistingRun { dir: PathBuf },
+    #[error("the run stopped at step {step} (t = {time:.4}, R = {r_wall:.4}, D1 = {d1:.4}): {fault}.\n{advice}")]
+    Diverged { step: u64, time: f64, r_wall: f64, d1: f64, fault: Fault, advice: String },
+}
+
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> RunError + '_ {
+    move |source| RunError::Io { path: path.to_owned(), source }
+}
+
+/// A simulation in memory: state, integrator, protocol.
+pub struct Simulation {
+    pub cfg: Config,
+    pub sys: System,
+    pub integrator: Langevin,
+    pub protocol: Protocol,
+    pub pstate: ProtocolState,
+    window_sum: f64,
+    window_n: u64,
+    hash: [u8; 32],
+}
+
+/// Counts and derived figures of a config, for `crumple info`.
+#[derive(Debug, Clone, Serialize)]
+pub struct Info {
+    pub beads: usize,
+    pub bonds: usize,
+    pub triangles: usize,
+    pub hinges: usize,
+    pub hinge_colors: usize,
+    pub moduli: crate::moduli::Moduli,
+    pub dt: f64,
+    pub dt_max: f64,
+    pub epsilon: f64,
+    pub wall_epsilon: f64,
+    pub r_start: f64,
+    pub d1_start: f64,
+    pub stop_radius: Option<f64>,
+    pub estimated_steps: Option<u64>,
+    pub expected_memory_bytes: usize,
+}
+
+pub fn describe(cfg: &Config) -> Info {
+    let sheet = Sheet::disc(cfg.sheet.r0 + cfg.h());
+    let t = &sheet.topology;
+    let n = sheet.beads();
+    let moduli = cfg.moduli();
+    let protocol = Protocol::from_config(cfg);
+    let r_start = cfg.wall.r_start.unwrap();
+    let plastic = if cfg.material.plastic.unwrap() { t.hinges.len() * 16 } else { 0 };
+    // State (x, v, f), neighbour list (reference positions, CSR with ~16 partners, cell sort
+    // scratch), topology (adjacency, bonds, triangles, hinges) and plastic state.
+    let expected = n * (72 + 24 + 4 + 64 + 20) + (t.adj.len() + t.adj_start.len()) * 4
+        + t.bonds.len() * 8
+        + t.triangles.len() * 12
+        + t.hinges.len() * 16
+        + plastic;
+    Info {
+        beads: n,
+        bonds: t.bonds.len(),
+        triangles: t.triangles.len(),
+        hinges: t.hinges.len(),
+        hinge_colors: t.hinge_colors.len(),
+        moduli,
+        dt: cfg.dynamics.dt.unwrap(),
+        dt_max: moduli.dt_max(),
+        epsilon: cfg.self_avoidance.epsilon.unwrap(),
+        wall_epsilon: cfg.wall.epsilon.unwrap(),
+        r_start,
+        d1_start: d1_of(n, cfg.h(), r_start),
+        stop_radius: match cfg.stop() {
+            Stop::Radius(r) => Some(r),
+            Stop::PStar(_) => None,
+        },
+        estimated_steps: protocol.estimated_steps(r_start),
+        expected_memory_bytes: expected,
+    }
+}
+
+impl Simulation {
+    /// A fresh simulation: flat perturbed sheet at rest, wall at its start radius.
+    pub fn new(cfg: &Config) -> Result<Self, RunError> {
+        let cfg = cfg.resolve()?;
+        let h = cfg.h();
+        let sheet = Sheet::disc(cfg.sheet.r0 + h);
+        let moduli = cfg.moduli();
+        let m = &cfg.material;
+        let law = m.plastic.unwrap().then(|| PlasticLaw {
+            yield_angle: m.yield_angle_deg.unwrap().to_radians(),
+            hardening: m.hardening.unwrap(),
+        });
+        let sa = &cfg.self_avoidance;
+        let model = Model {
+            stretching: Stretching { k: moduli.k_lattice },
+            bending: Bending::new(moduli.kappa_lattice, law, sheet.topology.hinges.len()),
+            wca: Wca::new(
+                WcaForm { epsilon: sa.epsilon.unwrap(), sigma: sa.sigma.unwrap() },
+                sa.skin.unwrap(),
+                sa.overlap_limit.unwrap(),
+            ),
+            wall: Wall::new(
+                WcaForm { epsilon: cfg.wall.epsilon.unwrap(), sigma: cfg.wall.sigma.unwrap() },
+                cfg.wall.r_start.unwrap(),
+            ),
+        };
+        let d = &cfg.dynamics;
+        let x = perturbed_flat(&sheet.flat, d.perturbation.unwrap(), d.seed.unwrap());
+        let n = x.len();
+        let sys = System { sheet, model, x, v: vec![Vec3::ZERO; n], f: vec![Vec3::ZERO; n], step: 0 };
+        let integrator = Langevin {
+            dt: d.dt.unwrap(),
+            gamma: d.gamma.unwrap(),
+            temperature: d.temperature.unwrap(),
+            noise: Noise::new(d.seed.unwrap()),
+        };
+        let protocol = Protocol::from_config(&cfg);
+        let pstate = protocol.initial(cfg.wall.r_start.unwrap());
+        let hash = cfg.physics_hash();
+        let mut sim =
+            Simulation { cfg, sys, integrator, protocol, pstate, window_sum: 0.0, window_n: 0, hash };
+        sim.sys.refresh_forces().map_err(|f| sim.diverged(f))?;
+        Ok(sim)
+    }
+
+    /// A simulation continued from a saved state of the same physics.
+    pub fn from_saved(cfg: &Config, saved: SavedState, path: &Path) -> Result<Self, RunError> {
+        let mut sim = Simulation::new(cfg)?;
+        let mismatch = |reason: String| RunError::Mismatch { path: path.to_owned(), reason };
+        if saved.config_hash != sim.hash {
+            return Err(mismatch("the checkpoint was written with a different model, protocol or seed (config hash differs); only [output] and [stop] may change between a run and its resume".into()));
+        }
+        if saved.x.len() != sim.sys.beads() || saved.theta_p.len() != sim.sys.model.bending.theta_p.len() {
+            return Err(mismatch("bead or hinge count differs from the config's sheet".into()));
+        }
+        sim.sys.x = saved.x;
+        sim.sys.v = saved.v;
+        sim.sys.model.bending.theta_p = saved.theta_p;
+        sim.sys.model.bending.yield_now = saved.yield_now;
+        sim.sys.step = saved.step;
+        sim.pstate = saved.protocol;
+        if sim.pstate.phase == Phase::Finished {
+            if let Stop::Radius(r) = sim.protocol.stop {
+                if sim.pstate.radius > r {
+                    sim.pstate.phase = Phase::Compress;
+                }
+            }
+        }
+        sim.window_sum = saved.window_sum;
+        sim.window_n = saved.window_n;
+        sim.sys.model.wall.radius = sim.pstate.radius;
+        sim.sys.refresh_forces().map_err(|f| sim.diverged(f))?;
+        Ok(sim)
+    }
+
+    pub fn saved(&self, kind: Kind) -> SavedState {
+        SavedState {
+            kind,
+            config_hash: self.hash,
+            step: self.sys.step,
+            protocol: self.pstate,
+            window_sum: self.window_sum,
+            window_n: self.window_n,
+            x: self.sys.x.clone(),
+            v: self.sys.v.clone(),
+            theta_p: self.sys.model.bending.theta_p.clone(),
+            yield_now: self.sys.model.bending.yield_now.clone(),
+        }
+    }
+
+    pub fn time(&self) -> f64 {
+        self.sys.step as f64 * self.integrator.dt
+    }
+
+    pub fn d1(&self) -> f64 {
+        d1_of(self.sys.beads(), self.cfg.h(), self.pstate.radius)
+    }
+
+    pub fn p_star(&self, p: f64) -> f64 {
+        p / self.cfg.moduli().young_3d * (self.cfg.sheet.r0 / self.cfg.h())
+    }
+
+    /// One integration step.
+    pub fn step(&mut self) -> Result<StepEvent, Fault> {
+        let ke = if self.pstate.phase == Phase::Hold {
+            self.sys.kinetic_energy() / self.sys.beads() as f64
+        } else {
+            0.0
+        };
+        let s = &mut self.sys;
+        self.integrator.first_half(&mut s.x, &mut s.v, &s.f, s.step);
+        s.step += 1;
+        let ev = self.protocol.advance(&mut self.pstate, s.step, ke);
+        s.model.wall.radius = self.pstate.radius;
+        s.model.forces(&s.sheet.topology, &s.x, &mut s.f, true)?;
+        self.integrator.second_half(&mut s.v, &s.f);
+        let p = s.model.wall.last_pressure();
+        self.window_sum += p;
+        self.window_n += 1;
+        self.protocol.record_pressure(&mut self.pstate, p);
+        Ok(ev)
+    }
+
+    pub fn energies(&self) -> Energies {
+        self.sys.model.energies(&self.sys.sheet.topology, &self.sys.x)
+    }
+
+    /// The thermo row of the current state; closes the pressure averaging window.
+    pub fn thermo_row(&mut self) -> ThermoRow {
+        let e = self.energies();
+        let ke = self.sys.kinetic_energy();
+        let p = if self.window_n > 0 {
+            self.window_sum / self.window_n as f64
+        } else {
+            self.sys.model.wall.last_pressure()
+        };
+        self.window_sum = 0.0;
+        self.window_n = 0;
+        ThermoRow {
+            step: self.sys.step,
+            time: self.time(),
+            r_wall: self.pstate.radius,
+            pressure: p,
+            p_star: self.p_star(p),
+            d1: self.d1(),
+            e_stretch: e.e_stretch,
+            e_bend: e.e_bend,
+            e_wca: e.e_wca,
+            e_wall: e.e_wall,
+            e_kin: ke,
+            e_total: e.potential() + ke,
+            temperature: 2.0 * ke / (3.0 * self.sys.beads() as f64),
+            phase: match self.pstate.phase {
+                Phase::Compress => "compress",
+                Phase::Hold => "hold",
+                Phase::Finished => "finished",
+            },
+            nlist_builds: self.sys.model.wca.nlist.builds,
+        }
+    }
+
+    /// The error for a fault at the current step, with advice.
+    pub fn diverged(&self, fault: Fault) -> RunError {
+        let c = &self.cfg;
+        let dt = c.dynamics.dt.unwrap();
+        let eps = c.self_avoidance.epsilon.unwrap();
+        let advice = match &fault {
+            Fault::Escaped { .. } => format!(
+                "A bead crossed the wall: the wall is too soft for its speed. Lower wall.speed (now {}) or raise wall.epsilon (now {}).",
+                c.wall.speed.unwrap(), c.wall.epsilon.unwrap()
+            ),
+            Fault::Overlap { .. } => format!(
+                "Self-avoidance gave way. Raise self_avoidance.epsilon (now {eps}; the default scales it to the bond stiffness), lower wall.speed (now {}) or dynamics.dt (now {dt}).",
+                c.wall.speed.unwrap()
+            ),
+            Fault::DegenerateTriangle { .. } | Fault::NonFinite { .. } => format!(
+                "The integration became unstable. Lower dynamics.dt (now {dt}, stability estimate {:.5}) or wall.speed (now {}), or raise self_avoidance.epsilon (now {eps}).",
+                c.moduli().dt_max(), c.wall.speed.unwrap()
+            ),
+        };
+        RunError::Diverged {
+            step: self.sys.step,
+            time: self.time(),
+            r_wall: self.pstate.radius,
+            d1: self.d1(),
+            fault,
+            advice,
+        }
+    }
+}
+
+/// What a finished run reports.
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    pub steps: u64,
+    pub beads: usize,
+    pub seconds: f64,
+    pub bead_steps_per_s: f64,
+    pub r_wall: f64,
+    pub d1: f64,
+    pub p_star: f64,
+}
+
+pub struct RunOptions {
+    pub progress: bool,
+    pub force: bool,
+}
+
+struct Outputs {
+    dir: PathBuf,
+    thermo: Table,
+    holds: Table,
+}
+
+impl Outputs {
+    fn checkpoint_dir(&self) -> PathBuf {
+        self.dir.join("checkpoints")
+    }
+}
+
+/// The checkpoints of a run directory, oldest first.
+pub fn list_checkpoints(dir: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir.join("checkpoints"))
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|e| e == "ckpt"))
+        .collect();
+    v.sort();
+    v
+}
+
+fn checkpoint(sim: &Simulation, out: &mut Outputs, keep: usize) -> Result<PathBuf, RunError> {
+    out.thermo.flush().map_err(io_err(out.thermo.path()))?;
+    out.holds.flush().map_err(io_err(out.holds.path()))?;
+    let path = out.checkpoint_dir().join(format!("step_{:012}.ckpt", sim.sys.step));
+    sim.saved(Kind::Checkpoint).write(&path)?;
+    let all = list_checkpoints(&out.dir);
+    for old in all.iter().take(all.len().saturating_sub(keep)) {
+        let _ = std::fs::remove_file(old);
+    }
+    Ok(path)
+}
+
+fn snapshot(sim: &Simulation, dir: &Path) -> Result<(), RunError> {
+    let path = dir.join("snapshots").join(format!("step_{:012}.state", sim.sys.step));
+    sim.saved(Kind::Snapshot).write(&path)?;
+    Ok(())
+}
+
+/// Runs `cfg` into `dir` (or continues the run in `dir` with `resume`).
+pub fn run(cfg: &Config, dir: &Path, resume: bool, opts: &RunOptions) -> Result<Summary, RunError> {
+    let cfg = cfg.resolve()?;
+    let mut sim = if resume {
+        let ckpts = list_checkpoints(dir);
+        let mut found = None;
+        for p in ckpts.iter().rev() {
+            match SavedState::read(p) {
+                Ok(s) => {
+                    found = Some((p.clone(), s));
+                    break;
+                }
+                Err(e) => warn!("skipping unreadable checkpoint: {e}"),
+            }
+        }
+        let Some((path, saved)) = found else {
+            return Err(RunError::Mismatch { path: dir.join("checkpoints"), reason: "no readable checkpoint".into() });
+        };
+        info!(checkpoint = %path.display(), step = saved.step, "resuming");
+        let step = saved.step;
+        let sim = Simulation::from_saved(&cfg, saved, &path)?;
+        for name in ["thermo.csv", "holds.csv"] {
+            let p = dir.join(name);
+            truncate_after(&p, "step", step).map_err(io_err(&p))?;
+        }
+        sim
+    } else {
+        if dir.join("checkpoints").exists() && !opts.force {
+            return Err(RunError::ExistingRun { dir: dir.to_owned() });
+        }
+        if opts.force {
+            for sub in ["checkpoints", "snapshots"] {
+                let _ = std::fs::remove_dir_all(dir.join(sub));
+            }
+            for f in ["thermo.csv", "holds.csv"] {
+                let _ = std::fs::remove_file(dir.join(f));
+            }
+        }
+        Simulation::new(&cfg)?
+    };
+    for sub in ["", "checkpoints", "snapshots"] {
+        let p = dir.join(sub);
+        std::fs::create_dir_all(&p).map_err(io_err(&p))?;
+    }
+    let cfg_path = dir.join("config.toml");
+    crate::io::write_atomic(&cfg_path, sim.cfg.to_toml().as_bytes()).map_err(io_err(&cfg_path))?;
+    let mut out = Outputs {
+        thermo: Table::open(&dir.join("thermo.csv")).map_err(io_err(&dir.join("thermo.csv")))?,
+        holds: Table::open(&dir.join("holds.csv")).map_err(io_err(&dir.join("holds.csv")))?,
+        dir: dir.to_owned(),
+    };
+    let o = &sim.cfg.output;
+    let (thermo_every, snapshot_every, checkpoint_every, keep) = (
+        o.thermo_every.unwrap(),
+        o.snapshot_every.unwrap(),
+        o.checkpoint_every.unwrap(),
+        o.checkpoint_keep.unwrap(),
+    );
+    let max_steps = sim.protocol.max_steps;
+    let p_target = match sim.protocol.stop {
+        Stop::PStar(p) => Some(p),
+        Stop::Radius(_) => None,
+    };
+
+    if sim.sys.step == 0 {
+        let row = sim.thermo_row();
+        out.thermo.write(&row).map_err(io_err(out.thermo.path()))?;
+        snapshot(&sim, dir)?;
+        checkpoint(&sim, &mut out, keep)?;
+    }
+    let r_start = sim.cfg.wall.r_start.unwrap();
+    let bar = progress_bar(opts.progress, sim.protocol.estimated_steps(r_start), sim.sys.step);
+    info!(beads = sim.sys.beads(), step = sim.sys.step, "running");
+    let t0 = Instant::now();
+    let first_step = sim.sys.step;
+    let mut last_ckpt = list_checkpoints(dir).last().cloned();
+    let mut done = sim.pstate.phase == Phase::Finished || max_steps.is_some_and(|m| sim.sys.step >= m);
+    while !done {
+        let ev = match sim.step() {
+            Ok(ev) => ev,
+            Err(fault) => {
+                bar.abandon();
+                let _ = out.thermo.flush();
+                let fail = dir.join("failed.state");
+                let _ = sim.saved(Kind::Snapshot).write(&fail);
+                let err = sim.diverged(fault);
+                let kept = match &last_ckpt {
+                    Some(p) => format!("The last good checkpoint is {}; the failed state is in {}.", p.display(), fail.display()),
+                    None => "No checkpoint was written yet.".into(),
+                };
+                return Err(match err {
+                    RunError::Diverged { step, time, r_wall, d1, fault, advice } => RunError::Diverged {
+                        step, time, r_wall, d1, fault,
+                        advice: format!("{advice}\n{kept}"),
+                    },
+                    e => e,
+                });
+            }
+        };
+        let step = sim.sys.step;
+        match ev {
+            StepEvent::HoldStarted(k) => info!(stage = k, r_wall = sim.pstate.radius, step, "hold started"),
+            StepEvent::HoldEnded(h) => {
+                info!(stage = h.stage, pressure = h.pressure, steps = h.steps, "hold ended");
+                let e = sim.energies();
+                let row = HoldRow {
+                    stage: h.stage,
+                    step,
+                    r_wall: h.r_wall,
+                    d1: sim.d1(),
+                    steps_held: h.steps,
+                    ke_per_bead: sim.sys.kinetic_energy() / sim.sys.beads() as f64,
+                    pressure: h.pressure,
+                    p_star: sim.p_star(h.pressure),
+                    e_stretch: e.e_stretch,
+                    e_bend: e.e_bend,
+                    e_wca: e.e_wca,
+                    e_wall: e.e_wall,
+                };
+                out.holds.write(&row).map_err(io_err(out.holds.path()))?;
+            }
+            StepEvent::Finished => done = true,
+            StepEvent::None => {}
+        }
+        if max_steps.is_some_and(|m| step >= m) {
+            done = true;
+        }
+        if step % thermo_every == 0 || done {
+            let row = sim.thermo_row();
+            if p_target.is_some_and(|p| row.p_star >= p) {
+                done = true;
+                sim.pstate.phase = Phase::Finished;
+            }
+            bar.set_message(format!("R = {:.3}  D1 = {:.4}  P* = {:.3e}", row.r_wall, row.d1, row.p_star));
+            out.thermo.write(&row).map_err(io_err(out.thermo.path()))?;
+        }
+        if step % snapshot_every == 0 || done {
+            snapshot(&sim, dir)?;
+        }
+        if step % checkpoint_every == 0 || done {
+            last_ckpt = Some(checkpoint(&sim, &mut out, keep)?);
+        }
+        if step % 64 == 0 {
+            bar.set_position(step);
+        }
+    }
+    bar.finish_and_clear();
+    let seconds = t0.elapsed().as_secs_f64();
+    let steps = sim.sys.step - first_step;
+    let p = sim.sys.model.wall.last_pressure();
+    let summary = Summary {
+        steps: sim.sys.step,
+        beads: sim.sys.beads(),
+        seconds,
+        bead_steps_per_s: (steps as f64 * sim.sys.beads() as f64) / seconds.max(1e-9),
+        r_wall: sim.pstate.radius,
+        d1: sim.d1(),
+        p_star: sim.p_star(p),
+    };
+    info!(?summary, "finished");
+    Ok(summary)
+}
+
+fn progress_bar(enabled: bool, total: Option<u64>, pos: u64) -> indicatif::ProgressBar {
+    use std::io::IsTerminal;
+    if !enabled || !std::io::stderr().is_terminal() {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = match total {
+        Some(t) => indicatif::ProgressBar::new(t),
+        None => indicatif::ProgressBar::no_length(),
+    };
+    let style = indicatif::ProgressStyle::with_template(
+        "{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} steps, ETA {eta}  {msg}",
+    )
+    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
+    bar.set_style(style);
+    bar.set_position(pos);
+    bar
+}

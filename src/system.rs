@@ -1,0 +1,66 @@
+//! The state of a simulation: the sheet, the model with its per-hinge state, positions,
+//! velocities, forces, the wall and the step counter.
+
+use crate::energy::{Fault, Model};
+use crate::rng::{Noise, STREAM_INIT};
+use crate::sheet::Sheet;
+use crate::Vec3;
+
+#[derive(Debug, Clone)]
+pub struct System {
+    pub sheet: Sheet,
+    pub model: Model,
+    pub x: Vec<Vec3>,
+    pub v: Vec<Vec3>,
+    pub f: Vec<Vec3>,
+    pub step: u64,
+}
+
+impl System {
+    pub fn beads(&self) -> usize {
+        self.x.len()
+    }
+
+    /// Recomputes forces at the current state, without any plastic update.
+    pub fn refresh_forces(&mut self) -> Result<(), Fault> {
+        self.model.forces(&self.sheet.topology, &self.x, &mut self.f, false)
+    }
+
+    pub fn kinetic_energy(&self) -> f64 {
+        let v = &self.v;
+        0.5 * crate::par::det_sum(v.len(), |i| v[i].length_squared())
+    }
+
+    /// Per-bead energies of every term, in the order stretching, bending, WCA, wall.
+    pub fn bead_energies(&self) -> [Vec<f64>; 4] {
+        let topo = &self.sheet.topology;
+        self.model.terms().map(|t| {
+            let mut e = vec![0.0; self.beads()];
+            t.add_bead_energies(topo, &self.x, &mut e);
+            e
+        })
+    }
+}
+
+/// `x` with every coordinate displaced by a uniform draw in (−amp, amp), reproducibly from
+/// `seed`. Used for test configurations.
+pub fn jiggled(x: &[Vec3], amp: f64, seed: u64) -> Vec<Vec3> {
+    let mut g = Noise::new(seed).at(STREAM_INIT, 0);
+    x.iter()
+        .map(|p| {
+            let [a, b, c] = g.next3();
+            *p + Vec3::new(a, b, c) * (2.0 * amp)
+        })
+        .collect()
+}
+
+/// The flat sheet with a random out-of-plane perturbation in (−amp, amp), from `seed`.
+pub fn perturbed_flat(flat: &[Vec3], amp: f64, seed: u64) -> Vec<Vec3> {
+    let mut g = Noise::new(seed).at(STREAM_INIT, 0);
+    flat.iter()
+        .map(|p| {
+            let [_, _, c] = g.next3();
+            Vec3::new(p.x, p.y, 2.0 * amp * c)
+        })
+        .collect()
+}
