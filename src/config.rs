@@ -96,7 +96,7 @@ pub struct SelfAvoidanceConfig {
 pub struct WallConfig {
     /// Wall WCA σ_w (default h/2).
     pub sigma: Option<f64>,
-    /// Wall WCA ε_w (default: the self-avoidance ε).
+    /// Wall WCA ε_w (default: the self-avoidance ε·(σ_w/σ)², the same stiffness).
     pub epsilon: Option<f64>,
     /// Initial radius (default: rim radius + wall cut-off + 0.5, no bead feels the wall).
     pub r_start: Option<f64>,
@@ -113,8 +113,10 @@ pub struct DynamicsConfig {
     /// Langevin damping rate γ (default 1).
     pub gamma: Option<f64>,
     pub seed: Option<u64>,
-    /// Amplitude of the initial out-of-plane perturbation (default 0.05).
+    /// Amplitude of the initial per-bead out-of-plane noise (default 0.05).
     pub perturbation: Option<f64>,
+    /// RMS height of the initial smooth random waviness (default 0.05·r0).
+    pub waviness: Option<f64>,
 }
 
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -313,19 +315,33 @@ impl Config {
             None => h / 2.0,
         };
         w.sigma = Some(sw);
+        // The same curvature 57ε/σ² as the pair term: the wall's smaller σ would otherwise make
+        // it the stiffest spring of the model (see docs/robustness.md).
         let ew = match w.epsilon {
             Some(e) => pos("wall.epsilon", e)?,
-            None => eps,
+            None => eps * (sw / sigma).powi(2),
         };
         w.epsilon = Some(ew);
-        let rim = crate::sheet::disc_sites(r0 + h)
-            .0
+        let perturbation = c.dynamics.perturbation.unwrap_or(0.05);
+        if !(perturbation.is_finite() && (0.0..=0.5).contains(&perturbation)) {
+            return Err(bad("dynamics.perturbation", perturbation, "must lie in [0, 0.5] (bond lengths)"));
+        }
+        let waviness = c.dynamics.waviness.unwrap_or(0.05 * r0);
+        if !(waviness.is_finite() && waviness >= 0.0 && waviness <= 0.2 * r0) {
+            return Err(bad("dynamics.waviness", waviness, format!("must lie in [0, {}] (0.2·r0)", 0.2 * r0)));
+        }
+        c.dynamics.waviness = Some(waviness);
+        c.dynamics.perturbation = Some(perturbation);
+        let seed = c.dynamics.seed.unwrap_or(1);
+        c.dynamics.seed = Some(seed);
+        let flat = crate::sheet::disc_sites(r0 + h).0;
+        let rim = crate::system::perturbed_flat(&flat, perturbation, waviness, seed)
             .iter()
             .map(|p| p.length())
             .fold(0.0, f64::max);
-        let perturbation = c.dynamics.perturbation.unwrap_or(0.05);
+        let w = &mut c.wall;
         let wall_rc = 2f64.powf(1.0 / 6.0) * sw;
-        let r_min_start = (rim * rim + perturbation * perturbation).sqrt() + wall_rc;
+        let r_min_start = rim + wall_rc;
         let r_start = match w.r_start {
             Some(r) => {
                 if !(r.is_finite() && r > r_min_start) {
@@ -353,11 +369,6 @@ impl Config {
         d.dt = Some(dt);
         d.temperature = Some(nonneg("dynamics.temperature", d.temperature.unwrap_or(0.0))?);
         d.gamma = Some(nonneg("dynamics.gamma", d.gamma.unwrap_or(1.0))?);
-        d.seed = Some(d.seed.unwrap_or(1));
-        d.perturbation = Some(nonneg("dynamics.perturbation", perturbation)?);
-        if perturbation > 0.5 {
-            return Err(bad("dynamics.perturbation", perturbation, "must be ≤ 0.5 (bond lengths)"));
-        }
 
         // Stop.
         let s = &c.stop;

@@ -132,7 +132,7 @@ impl Simulation {
             ),
         };
         let d = &cfg.dynamics;
-        let x = perturbed_flat(&sheet.flat, d.perturbation.unwrap(), d.seed.unwrap());
+        let x = perturbed_flat(&sheet.flat, d.perturbation.unwrap(), d.waviness.unwrap(), d.seed.unwrap());
         let n = x.len();
         let sys = System { sheet, model, x, v: vec![Vec3::ZERO; n], f: vec![Vec3::ZERO; n], step: 0 };
         let integrator = Langevin {

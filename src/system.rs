@@ -54,13 +54,32 @@ pub fn jiggled(x: &[Vec3], amp: f64, seed: u64) -> Vec<Vec3> {
         .collect()
 }
 
-/// The flat sheet with a random out-of-plane perturbation in (−amp, amp), from `seed`.
-pub fn perturbed_flat(flat: &[Vec3], amp: f64, seed: u64) -> Vec<Vec3> {
+/// The flat sheet with a random out-of-plane perturbation, from `seed`: a smooth random
+/// height field of RMS `waviness` (eight plane waves with wavelengths between R/2 and 2R, R the
+/// disc radius, random directions and phases) plus per-bead noise uniform in (−amp, amp).
+///
+/// The smooth part matters: a disc whose rim meets the shrinking sphere everywhere at once
+/// buckles into an axisymmetric cup that the wall then holds in hoop compression; per-bead noise
+/// alone does not seed the non-axisymmetric folds (docs/robustness.md).
+pub fn perturbed_flat(flat: &[Vec3], amp: f64, waviness: f64, seed: u64) -> Vec<Vec3> {
     let mut g = Noise::new(seed).at(STREAM_INIT, 0);
+    let radius = flat.iter().map(|p| p.length()).fold(1.0, f64::max);
+    let waves: Vec<[f64; 4]> = (0..8)
+        .map(|_| {
+            let [a, b, c] = g.next3();
+            let [d, _, _] = g.next3();
+            let wavelength = radius * 2f64.powf(2.0 * (a + 0.5) - 1.0) ;
+            let q = std::f64::consts::TAU / wavelength;
+            let dir = std::f64::consts::TAU * (b + 0.5);
+            [q * dir.cos(), q * dir.sin(), std::f64::consts::TAU * (c + 0.5), 1.0 + d]
+        })
+        .collect();
+    let norm: f64 = (waves.iter().map(|w| 0.5 * w[3] * w[3]).sum::<f64>()).sqrt();
     flat.iter()
         .map(|p| {
             let [_, _, c] = g.next3();
-            Vec3::new(p.x, p.y, 2.0 * amp * c)
+            let smooth: f64 = waves.iter().map(|w| w[3] * (w[0] * p.x + w[1] * p.y + w[2]).cos()).sum();
+            Vec3::new(p.x, p.y, waviness * smooth / norm + 2.0 * amp * c)
         })
         .collect()
 }
