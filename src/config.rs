@@ -23,8 +23,31 @@ impl fmt::Display for ConfigError {
     }
 }
 
-fn bad(key: &str, value: impl fmt::Display, allowed: impl Into<String>) -> ConfigError {
-    ConfigError { key: key.into(), value: value.to_string(), allowed: allowed.into() }
+/// How a value is shown in an error: numbers compactly (1e308, not 309 digits).
+pub trait Shown {
+    fn shown(&self) -> String;
+}
+impl Shown for f64 {
+    fn shown(&self) -> String {
+        let a = self.abs();
+        if a != 0.0 && a.is_finite() && !(1e-4..1e6).contains(&a) {
+            format!("{self:e}")
+        } else {
+            format!("{self}")
+        }
+    }
+}
+macro_rules! shown_display {
+    ($($t:ty),*) => {$(impl Shown for $t { fn shown(&self) -> String { self.to_string() } })*};
+}
+shown_display!(u64, usize, i32, i64, &str, String);
+
+fn bad(key: &str, value: impl Shown, allowed: impl Into<String>) -> ConfigError {
+    ConfigError {
+        key: key.into(),
+        value: value.shown(),
+        allowed: allowed.into(),
+    }
 }
 
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -107,7 +130,7 @@ pub struct WallConfig {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DynamicsConfig {
-    /// Time step (default: half of the stability estimate).
+    /// Time step (default: a quarter of the stability estimate, see `DEFAULT_DT_FRACTION`).
     pub dt: Option<f64>,
     pub temperature: Option<f64>,
     /// Langevin damping rate γ (default 1).
@@ -160,11 +183,34 @@ pub enum Stop {
     PStar(f64),
 }
 
-/// Default WCA strength: ε = k·σ²/72, so the WCA curvature at its minimum, 72ε/r_min² ≈
-/// 57ε/σ², is 0.8 of the bond spring k. The plain model's ε = 1 is far softer than a sheet with
-/// k ~ 10⁴: beads are pressed into triangles. See docs/robustness.md.
-pub fn default_epsilon(k_lattice: f64, sigma: f64) -> f64 {
-    k_lattice * sigma * sigma / 72.0
+/// Default WCA strength: ε = σ²·λ_el/432 with λ_el = max(6k, 32κ̃) the stiffest elastic mode
+/// (see [`stability_dt`]), so that a bead pressed by six WCA neighbours, 6·57ε/σ², is as stiff
+/// as the sheet itself (0.79 of it). For the paper's sheets the springs dominate and ε = kσ²/72.
+/// The plain model's ε = 1 is far softer than a sheet with k ~ 10⁴: beads are pressed into
+/// triangles and fold layers through each other (docs/robustness.md).
+pub fn default_epsilon(m: &Moduli, sigma: f64) -> f64 {
+    sigma * sigma * (6.0 * m.k_lattice).max(32.0 * m.kappa_lattice) / 432.0
+}
+
+/// Default time step as a fraction of the flat sheet's stability limit 2/√(6k). Crumpled states
+/// are stiffer than the flat sheet (compressed WCA contacts, thin triangles in sharp folds): at
+/// 0.5 runs crash near D1 ≈ 0.35, at 0.25 they reach D1 = 0.5 (docs/robustness.md).
+pub const DEFAULT_DT_FRACTION: f64 = 0.25;
+
+/// Largest σ for which the flat sheet's second neighbours (at √3) lie beyond 2^(1/6)σ.
+pub const SIGMA_MAX: f64 = 1.543_125_9;
+
+/// Time-step stability limit 2/√λ_max, λ_max the largest curvature per unit mass among the flat
+/// sheet's springs (6k, the triangular lattice's Gershgorin bound), its hinges (32κ̃: twelve
+/// hinges per bead, each with |∂θ/∂z|² ≈ 4/3, doubled for the bound), a bead pressed by six WCA
+/// neighbours (6·57ε/σ², 57ε/σ² being the WCA curvature at its minimum) and the wall (57ε_w/σ_w²).
+/// For the paper's model and default ε the springs dominate and this is 2/√(6k).
+pub fn stability_dt(m: &Moduli, eps: f64, sigma: f64, eps_w: f64, sigma_w: f64) -> f64 {
+    let lambda = (6.0 * m.k_lattice)
+        .max(32.0 * m.kappa_lattice)
+        .max(6.0 * 57.0 * eps / (sigma * sigma))
+        .max(57.0 * eps_w / (sigma_w * sigma_w));
+    2.0 / lambda.sqrt()
 }
 
 /// Number of beads of a disc, without building it.
@@ -239,16 +285,27 @@ impl Config {
         c.sheet.h = Some(h);
         let r0 = c.sheet.r0;
         if !(r0.is_finite() && r0 >= 1.0) {
-            return Err(bad("sheet.r0", r0, "must be ≥ 1 (a smaller disc has no hinge)"));
+            return Err(bad(
+                "sheet.r0",
+                r0,
+                "must be ≥ 1 (a smaller disc has no hinge)",
+            ));
         }
-        if r0 > 5000.0 {
-            return Err(bad("sheet.r0", r0, "must be ≤ 5000 (about 10⁸ beads)"));
+        if r0 > 1500.0 {
+            return Err(bad(
+                "sheet.r0",
+                r0,
+                "must be ≤ 1500 (8 million beads, about 3 GiB)",
+            ));
         }
         let n = bead_count(r0, h);
 
         // Material.
         let m = &mut c.material;
         pos("material.k_bend", m.k_bend)?;
+        if m.k_bend > 1e12 {
+            return Err(bad("material.k_bend", m.k_bend, "must be ≤ 1e12"));
+        }
         let kind = m.moduli.unwrap_or_default();
         m.moduli = Some(kind);
         let ks = match m.k_stretch {
@@ -267,17 +324,32 @@ impl Config {
                 }
             }
         };
+        if !(ks.is_finite() && ks <= 1e12) {
+            return Err(bad(
+                "material.k_stretch",
+                ks,
+                "must be ≤ 1e12 (when not given it follows from k_bend by k_B/k_S = 3h²/32)",
+            ));
+        }
         m.k_stretch = Some(ks);
         let plastic = m.plastic.unwrap_or(false);
         m.plastic = Some(plastic);
         let ya = m.yield_angle_deg.unwrap_or(10.0);
         if !(ya > 0.0 && ya < 180.0) {
-            return Err(bad("material.yield_angle_deg", ya, "must lie in (0, 180) degrees"));
+            return Err(bad(
+                "material.yield_angle_deg",
+                ya,
+                "must lie in (0, 180) degrees",
+            ));
         }
         m.yield_angle_deg = Some(ya);
         let hard = m.hardening.unwrap_or(0.5);
         if !(hard > 0.0 && hard <= 1.0) {
-            return Err(bad("material.hardening", hard, "must lie in (0, 1]: the stiffness ratio beyond yield"));
+            return Err(bad(
+                "material.hardening",
+                hard,
+                "must lie in (0, 1]: the stiffness ratio beyond yield",
+            ));
         }
         m.hardening = Some(hard);
         let moduli = c.moduli();
@@ -288,14 +360,20 @@ impl Config {
             Some(s) => pos("self_avoidance.sigma", s)?,
             None => h,
         };
-        if sigma >= 3f64.sqrt() / 2f64.powf(1.0 / 6.0) {
-            return Err(bad("self_avoidance.sigma", sigma, "must be < 1.543 so that second neighbours of the flat sheet do not interact"));
+        if sa.sigma.is_some() && sigma >= SIGMA_MAX {
+            return Err(bad("self_avoidance.sigma", sigma, format!("must be < {SIGMA_MAX:.4} so that second neighbours of the flat sheet (at √3) do not interact")));
+        }
+        if sa.sigma.is_none() && sigma >= SIGMA_MAX {
+            return Err(bad("sheet.h", h, format!("must be < {SIGMA_MAX:.4} when self_avoidance.sigma is not given (σ = h must keep the flat sheet's second neighbours, at √3, out of the WCA range 2^(1/6)σ)")));
         }
         sa.sigma = Some(sigma);
         let eps = match sa.epsilon {
             Some(e) => pos("self_avoidance.epsilon", e)?,
-            None => default_epsilon(moduli.k_lattice, sigma),
+            None => default_epsilon(&moduli, sigma),
         };
+        if eps > 1e12 {
+            return Err(bad("self_avoidance.epsilon", eps, "must be ≤ 1e12"));
+        }
         sa.epsilon = Some(eps);
         let skin = sa.skin.unwrap_or(0.3);
         if !(skin > 0.0 && skin <= 2.0) {
@@ -304,7 +382,11 @@ impl Config {
         sa.skin = Some(skin);
         let ol = sa.overlap_limit.unwrap_or(0.5);
         if !(ol >= 0.0 && ol < 1.0) {
-            return Err(bad("self_avoidance.overlap_limit", ol, "must lie in [0, 1): a fraction of σ"));
+            return Err(bad(
+                "self_avoidance.overlap_limit",
+                ol,
+                "must lie in [0, 1): a fraction of σ",
+            ));
         }
         sa.overlap_limit = Some(ol);
 
@@ -314,6 +396,9 @@ impl Config {
             Some(s) => pos("wall.sigma", s)?,
             None => h / 2.0,
         };
+        if sw > 2.0 {
+            return Err(bad("wall.sigma", sw, "must be ≤ 2 (bond lengths)"));
+        }
         w.sigma = Some(sw);
         // The same curvature 57ε/σ² as the pair term: the wall's smaller σ would otherwise make
         // it the stiffest spring of the model (see docs/robustness.md).
@@ -321,14 +406,29 @@ impl Config {
             Some(e) => pos("wall.epsilon", e)?,
             None => eps * (sw / sigma).powi(2),
         };
+        if !(ew.is_finite() && ew <= 1e12) {
+            return Err(bad(
+                "wall.epsilon",
+                ew,
+                "must be ≤ 1e12 (default: self_avoidance.epsilon·(wall.sigma/σ)²)",
+            ));
+        }
         w.epsilon = Some(ew);
         let perturbation = c.dynamics.perturbation.unwrap_or(0.05);
         if !(perturbation.is_finite() && (0.0..=0.5).contains(&perturbation)) {
-            return Err(bad("dynamics.perturbation", perturbation, "must lie in [0, 0.5] (bond lengths)"));
+            return Err(bad(
+                "dynamics.perturbation",
+                perturbation,
+                "must lie in [0, 0.5] (bond lengths)",
+            ));
         }
         let waviness = c.dynamics.waviness.unwrap_or(0.05 * r0);
         if !(waviness.is_finite() && waviness >= 0.0 && waviness <= 0.2 * r0) {
-            return Err(bad("dynamics.waviness", waviness, format!("must lie in [0, {}] (0.2·r0)", 0.2 * r0)));
+            return Err(bad(
+                "dynamics.waviness",
+                waviness,
+                format!("must lie in [0, {}] (0.2·r0)", 0.2 * r0),
+            ));
         }
         c.dynamics.waviness = Some(waviness);
         c.dynamics.perturbation = Some(perturbation);
@@ -356,31 +456,63 @@ impl Config {
 
         // Dynamics.
         let d = &mut c.dynamics;
-        let dt_max = moduli.dt_max();
+        let dt_max = stability_dt(&moduli, eps, sigma, ew, sw);
         let dt = match d.dt {
             Some(dt) => {
-                if !(dt > 0.0 && dt <= dt_max) {
-                    return Err(bad("dynamics.dt", dt, format!("must lie in (0, {dt_max:.5}]: dt_max = 2/√(6k) is the flat sheet's stability limit for k = {:.4}", moduli.k_lattice)));
+                if !(dt >= 1e-4 * dt_max && dt <= dt_max) {
+                    return Err(bad("dynamics.dt", dt, format!("must lie in [{:.3e}, {dt_max:.5}]: dt_max = 2/√λ_max is the stability limit of the stiffest mode (springs 6k = {:.4}, bending 32κ̃ = {:.4}, WCA 6·57ε/σ² = {:.4}, wall 57ε_w/σ_w² = {:.4})", 1e-4 * dt_max, 6.0 * moduli.k_lattice, 32.0 * moduli.kappa_lattice, 6.0 * 57.0 * eps / (sigma * sigma), 57.0 * ew / (sw * sw))));
                 }
                 dt
             }
-            None => 0.5 * dt_max,
+            None => DEFAULT_DT_FRACTION * dt_max,
         };
         d.dt = Some(dt);
-        d.temperature = Some(nonneg("dynamics.temperature", d.temperature.unwrap_or(0.0))?);
+        let speed = c.wall.speed.unwrap();
+        if speed * dt > 0.01 * sw {
+            return Err(bad("wall.speed", speed, format!("must be ≤ {:.4}: the wall may move at most 1% of its σ_w = {sw} per step (dt = {dt:.5})", 0.01 * sw / dt)));
+        }
+        let d = &mut c.dynamics;
+        d.temperature = Some(nonneg(
+            "dynamics.temperature",
+            d.temperature.unwrap_or(0.0),
+        )?);
         d.gamma = Some(nonneg("dynamics.gamma", d.gamma.unwrap_or(1.0))?);
 
         // Stop.
         let s = &c.stop;
         let given = [s.r_wall.is_some(), s.d1.is_some(), s.p_star.is_some()];
         if given.iter().filter(|&&g| g).count() != 1 {
-            return Err(bad("stop", format!("{{ r_wall = {:?}, d1 = {:?}, p_star = {:?} }}", s.r_wall, s.d1, s.p_star), "give exactly one of r_wall, d1, p_star"));
+            let shown: Vec<String> = [("r_wall", s.r_wall), ("d1", s.d1), ("p_star", s.p_star)]
+                .iter()
+                .filter_map(|(k, v)| v.map(|v| format!("{k} = {v}")))
+                .collect();
+            return Err(bad(
+                "stop",
+                format!("{{ {} }}", shown.join(", ")),
+                "give exactly one of r_wall, d1, p_star",
+            ));
         }
         let d1_start = d1_of(n, h, r_start);
+        let r_dense = radius_for_d1(n, h, 1.0);
         if let Some(r) = s.r_wall {
             pos("stop.r_wall", r)?;
+            if r <= r_dense {
+                return Err(bad(
+                    "stop.r_wall",
+                    r,
+                    format!(
+                        "must be > {r_dense:.4}, where D1 = 1 (the sphere full of bead volume)"
+                    ),
+                ));
+            }
             if r >= r_start {
-                return Err(bad("stop.r_wall", r, format!("must be < wall.r_start = {r_start:.4}: the stop condition is already met")));
+                return Err(bad(
+                    "stop.r_wall",
+                    r,
+                    format!(
+                        "must be < wall.r_start = {r_start:.4}: the stop condition is already met"
+                    ),
+                ));
             }
         }
         if let Some(d1) = s.d1 {
@@ -389,7 +521,11 @@ impl Config {
                 return Err(bad("stop.d1", d1, format!("must be > {d1_start:.3e}, the density at wall.r_start: the stop condition is already met")));
             }
             if d1 >= 1.0 {
-                return Err(bad("stop.d1", d1, "must be < 1 (D1 = 1 fills the sphere with bead volume)"));
+                return Err(bad(
+                    "stop.d1",
+                    d1,
+                    "must be < 1 (D1 = 1 fills the sphere with bead volume)",
+                ));
             }
         }
         if let Some(p) = s.p_star {
@@ -399,6 +535,11 @@ impl Config {
             return Err(bad("stop.max_steps", 0, "must be ≥ 1"));
         }
 
+        let stop_radius = match (c.stop.r_wall, c.stop.d1) {
+            (Some(r), _) => Some(Stop::Radius(r)),
+            (_, Some(d1)) => Some(Stop::Radius(radius_for_d1(n, h, d1))),
+            _ => None,
+        };
         // Holds, ordered by decreasing radius.
         for (k, hold) in c.hold.iter_mut().enumerate() {
             let key = |f: &str| format!("hold[{k}].{f}");
@@ -409,14 +550,47 @@ impl Config {
                 }
                 (None, Some(d1)) => {
                     if !(d1 > d1_start && d1 < 1.0) {
-                        return Err(bad(&key("d1"), d1, format!("must lie in ({d1_start:.3e}, 1)")));
+                        return Err(bad(
+                            &key("d1"),
+                            d1,
+                            format!("must lie in ({d1_start:.3e}, 1)"),
+                        ));
                     }
                     radius_for_d1(n, h, d1)
                 }
-                _ => return Err(bad(&key("r_wall"), format!("{:?} with d1 = {:?}", hold.r_wall, hold.d1), "give exactly one of r_wall, d1")),
+                (Some(r), Some(d1)) => {
+                    return Err(bad(
+                        &format!("hold[{k}]"),
+                        format!("{{ r_wall = {r}, d1 = {d1} }}"),
+                        "give exactly one of r_wall, d1",
+                    ))
+                }
+                (None, None) => {
+                    return Err(bad(&format!("hold[{k}]"), "{}", "give exactly one of r_wall, d1"))
+                }
             };
             if r >= r_start {
-                return Err(bad(&key("r_wall"), r, format!("must be < wall.r_start = {r_start:.4}")));
+                return Err(bad(
+                    &key("r_wall"),
+                    r,
+                    format!("must be < wall.r_start = {r_start:.4}"),
+                ));
+            }
+            if r <= r_dense {
+                return Err(bad(
+                    &key("r_wall"),
+                    r,
+                    format!("must be > {r_dense:.4}, where D1 = 1"),
+                ));
+            }
+            if let Some(Stop::Radius(rs)) = stop_radius {
+                if r <= rs {
+                    return Err(bad(
+                        &key("r_wall"),
+                        r,
+                        format!("must be > the stop radius {rs:.4}: the run ends before this hold"),
+                    ));
+                }
             }
             hold.r_wall = Some(r);
             hold.d1 = None;
@@ -426,13 +600,20 @@ impl Config {
             if let Some(t) = hold.ke_tol {
                 pos(&key("ke_tol"), t)?;
             }
-            let avg = hold.average_steps.unwrap_or((hold.steps / 2).clamp(1, 1000));
+            let avg = hold
+                .average_steps
+                .unwrap_or((hold.steps / 2).clamp(1, 1000));
             if avg == 0 || avg > hold.steps {
-                return Err(bad(&key("average_steps"), avg, format!("must lie in [1, steps = {}]", hold.steps)));
+                return Err(bad(
+                    &key("average_steps"),
+                    avg,
+                    format!("must lie in [1, steps = {}]", hold.steps),
+                ));
             }
             hold.average_steps = Some(avg);
         }
-        c.hold.sort_by(|a, b| b.r_wall.partial_cmp(&a.r_wall).unwrap());
+        c.hold
+            .sort_by(|a, b| b.r_wall.partial_cmp(&a.r_wall).unwrap());
 
         // Output.
         let o = &mut c.output;

@@ -4,11 +4,16 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use crumple::config::Config;
 use crumple::run::{describe, run, RunOptions, Simulation};
+use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "crumple", version, about = "Molecular dynamics of crumpled thin sheets")]
+#[command(
+    name = "crumple",
+    version,
+    about = "Molecular dynamics of crumpled thin sheets"
+)]
 struct Cli {
     /// Worker threads (default: all cores). Results are identical for any number.
     #[arg(long, global = true)]
@@ -53,9 +58,11 @@ enum Command {
 }
 
 fn read_config(path: &Path) -> Result<Config> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
     let cfg = Config::from_toml(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-    cfg.resolve().map_err(|e| anyhow::anyhow!("{}: config error: {e}", path.display()))
+    cfg.resolve()
+        .map_err(|e| anyhow::anyhow!("{}: config error: {e}", path.display()))
 }
 
 fn peak_rss_bytes() -> Option<u64> {
@@ -76,7 +83,11 @@ fn main() -> ExitCode {
         .with_target(false)
         .init();
     match real_main(cli) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(text) => {
+            use std::io::Write;
+            let _ = std::io::stdout().write_all(text.as_bytes());
+            ExitCode::SUCCESS
+        }
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::from(2)
@@ -84,14 +95,28 @@ fn main() -> ExitCode {
     }
 }
 
-fn real_main(cli: Cli) -> Result<()> {
+/// Runs the command; returns what it prints on stdout (written by `main`, so that a closed pipe,
+/// as in `crumple info X | head -1`, is not an error).
+fn real_main(cli: Cli) -> Result<String> {
+    let mut text = String::new();
     if let Some(n) = cli.threads {
         anyhow::ensure!(n >= 1, "--threads = 0: must be ≥ 1");
-        rayon::ThreadPoolBuilder::new().num_threads(n).build_global()?;
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()?;
     }
     match cli.command {
-        Command::Run { config, out, resume, force, quiet } => {
-            let opts = RunOptions { progress: !quiet, force };
+        Command::Run {
+            config,
+            out,
+            resume,
+            force,
+            quiet,
+        } => {
+            let opts = RunOptions {
+                progress: !quiet,
+                force,
+            };
             let (cfg, dir, resuming) = match (config, out, resume) {
                 (_, _, Some(dir)) => (read_config(&dir.join("config.toml"))?, dir, true),
                 (Some(c), Some(o), None) => (read_config(&c)?, o, false),
@@ -99,7 +124,7 @@ fn real_main(cli: Cli) -> Result<()> {
                 (None, _, None) => anyhow::bail!("give a CONFIG file (or --resume DIR)"),
             };
             let s = run(&cfg, &dir, resuming, &opts)?;
-            println!(
+            let _ = writeln!(text,
                 "finished: {} steps, {} beads, R = {:.4}, D1 = {:.4}, P* = {:.4e}, {:.1} s ({:.3e} bead-steps/s) -> {}",
                 s.steps, s.beads, s.r_wall, s.d1, s.p_star, s.seconds, s.bead_steps_per_s, dir.display()
             );
@@ -108,20 +133,56 @@ fn real_main(cli: Cli) -> Result<()> {
             let cfg = read_config(&config)?;
             let i = describe(&cfg);
             if json {
-                println!("{}", serde_json::to_string_pretty(&i)?);
+                let _ = writeln!(text, "{}", serde_json::to_string_pretty(&i)?);
             } else {
                 let m = i.moduli;
-                println!("beads {}  bonds {}  triangles {}  hinges {} ({} colours)", i.beads, i.bonds, i.triangles, i.hinges, i.hinge_colors);
-                println!("continuum moduli: k_B = {:.6}  k_S = {:.6}  Y = k_S/h = {:.6}", m.k_bend, m.k_stretch, m.young_3d);
-                println!("lattice constants: kappa~ = {:.6} (bending)  k = {:.6} (springs)", m.kappa_lattice, m.k_lattice);
-                println!("WCA epsilon = {:.6}  wall epsilon = {:.6}", i.epsilon, i.wall_epsilon);
-                println!("dt = {:.6}  dt_max = 2/sqrt(6k) = {:.6}", i.dt, i.dt_max);
-                println!("wall: R_start = {:.4} (D1 = {:.3e})  stop radius = {}", i.r_start, i.d1_start, i.stop_radius.map_or("by P*".into(), |r| format!("{r:.4}")));
-                println!("estimated steps: {}", i.estimated_steps.map_or("unknown (P* stop)".into(), |s| s.to_string()));
-                println!("expected memory: {:.1} MiB ({:.0} bytes/bead)", i.expected_memory_bytes as f64 / 1048576.0, i.expected_memory_bytes as f64 / i.beads as f64);
+                let _ = writeln!(
+                    text,
+                    "beads {}  bonds {}  triangles {}  hinges {} ({} colours)",
+                    i.beads, i.bonds, i.triangles, i.hinges, i.hinge_colors
+                );
+                let _ = writeln!(
+                    text,
+                    "continuum moduli: k_B = {:.6}  k_S = {:.6}  Y = k_S/h = {:.6}",
+                    m.k_bend, m.k_stretch, m.young_3d
+                );
+                let _ = writeln!(
+                    text,
+                    "lattice constants: kappa~ = {:.6} (bending)  k = {:.6} (springs)",
+                    m.kappa_lattice, m.k_lattice
+                );
+                let _ = writeln!(
+                    text,
+                    "WCA epsilon = {:.6}  wall epsilon = {:.6}",
+                    i.epsilon, i.wall_epsilon
+                );
+                let _ = writeln!(text, "dt = {:.6}  stability estimate dt_max = {:.6} (flat-sheet springs alone: 2/sqrt(6k) = {:.6})", i.dt, i.dt_max, i.dt_max_flat_springs);
+                let _ = writeln!(
+                    text,
+                    "wall: R_start = {:.4} (D1 = {:.3e})  stop radius = {}",
+                    i.r_start,
+                    i.d1_start,
+                    i.stop_radius.map_or("by P*".into(), |r| format!("{r:.4}"))
+                );
+                let _ = writeln!(
+                    text,
+                    "estimated steps: {}",
+                    i.estimated_steps
+                        .map_or("unknown (P* stop)".into(), |s| s.to_string())
+                );
+                let _ = writeln!(
+                    text,
+                    "expected memory: {:.1} MiB ({:.0} bytes/bead)",
+                    i.expected_memory_bytes as f64 / 1048576.0,
+                    i.expected_memory_bytes as f64 / i.beads as f64
+                );
             }
         }
-        Command::Bench { config, steps, json } => {
+        Command::Bench {
+            config,
+            steps,
+            json,
+        } => {
             let cfg = read_config(&config)?;
             let mut sim = Simulation::new(&cfg)?;
             let t0 = std::time::Instant::now();
@@ -134,7 +195,8 @@ fn real_main(cli: Cli) -> Result<()> {
             let threads = rayon::current_num_threads();
             let rss = peak_rss_bytes();
             if json {
-                println!(
+                let _ = writeln!(
+                    text,
                     "{}",
                     serde_json::json!({
                         "state": config.display().to_string(), "beads": n, "threads": threads,
@@ -144,11 +206,23 @@ fn real_main(cli: Cli) -> Result<()> {
                     })
                 );
             } else {
-                println!("state {}  beads {n}  threads {threads}  steps {steps}", config.display());
-                println!("{rate:.4e} bead-steps/s ({:.3e} s per bead-step), {secs:.2} s, {} neighbour builds", 1.0 / rate, sim.sys.model.wca.nlist.builds);
-                println!("peak RSS {}", rss.map_or("unknown".into(), |b| format!("{:.1} MiB ({:.0} bytes/bead)", b as f64 / 1048576.0, b as f64 / n as f64)));
+                let _ = writeln!(
+                    text,
+                    "state {}  beads {n}  threads {threads}  steps {steps}",
+                    config.display()
+                );
+                let _ = writeln!(text, "{rate:.4e} bead-steps/s ({:.3e} s per bead-step), {secs:.2} s, {} neighbour builds", 1.0 / rate, sim.sys.model.wca.nlist.builds);
+                let _ = writeln!(
+                    text,
+                    "peak RSS {}",
+                    rss.map_or("unknown".into(), |b| format!(
+                        "{:.1} MiB ({:.0} bytes/bead)",
+                        b as f64 / 1048576.0,
+                        b as f64 / n as f64
+                    ))
+                );
             }
         }
     }
-    Ok(())
+    Ok(text)
 }

@@ -31,7 +31,11 @@ pub struct NeighborList {
 
 #[inline(always)]
 fn cell_of(x: Vec3, inv: f64) -> [i64; 3] {
-    [(x.x * inv).floor() as i64, (x.y * inv).floor() as i64, (x.z * inv).floor() as i64]
+    [
+        (x.x * inv).floor() as i64,
+        (x.y * inv).floor() as i64,
+        (x.z * inv).floor() as i64,
+    ]
 }
 
 #[inline(always)]
@@ -197,7 +201,9 @@ mod tests {
         let mut x = s.flat.clone();
         let mut seed = 12345u64;
         let mut rnd = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
         };
         for p in &mut x {

@@ -66,8 +66,14 @@ mod tests {
     fn det_sum_is_thread_count_independent() {
         let f = |i: usize| ((i as f64) * 0.37).sin() * 1e-3 + 1.0 / (1.0 + i as f64);
         let n = 10 * CHUNK + 17;
-        let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
-        let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let two = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
         let a = one.install(|| det_sum(n, f));
         let b = two.install(|| det_sum(n, f));
         assert_eq!(a.to_bits(), b.to_bits());

@@ -88,7 +88,8 @@ mod tests {
         assert_eq!(bits, expected, "{bits:x?}");
     }
 
-    pub(super) const STABLE: [u64; 3] = [0xbfcd414341c00000, 0x3fdb289dff200000, 0xbfdb654b4e200000];
+    pub(super) const STABLE: [u64; 3] =
+        [0xbfcd414341c00000, 0x3fdb289dff200000, 0xbfdb654b4e200000];
 
     #[test]
     fn moments() {

@@ -21,7 +21,10 @@ pub enum RunError {
     #[error("config error: {0}")]
     Config(#[from] ConfigError),
     #[error("{path}: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error(transparent)]
     State(#[from] StateError),
     #[error("cannot resume from {path}: {reason}")]
@@ -29,11 +32,21 @@ pub enum RunError {
     #[error("{dir} already holds a run; continue it with `crumple run --resume {dir}`, or pass --force to overwrite it")]
     ExistingRun { dir: PathBuf },
     #[error("the run stopped at step {step} (t = {time:.4}, R = {r_wall:.4}, D1 = {d1:.4}): {fault}.\n{advice}")]
-    Diverged { step: u64, time: f64, r_wall: f64, d1: f64, fault: Fault, advice: String },
+    Diverged {
+        step: u64,
+        time: f64,
+        r_wall: f64,
+        d1: f64,
+        fault: Fault,
+        advice: String,
+    },
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> RunError + '_ {
-    move |source| RunError::Io { path: path.to_owned(), source }
+    move |source| RunError::Io {
+        path: path.to_owned(),
+        source,
+    }
 }
 
 /// A simulation in memory: state, integrator, protocol.
@@ -59,6 +72,7 @@ pub struct Info {
     pub moduli: crate::moduli::Moduli,
     pub dt: f64,
     pub dt_max: f64,
+    pub dt_max_flat_springs: f64,
     pub epsilon: f64,
     pub wall_epsilon: f64,
     pub r_start: f64,
@@ -75,10 +89,15 @@ pub fn describe(cfg: &Config) -> Info {
     let moduli = cfg.moduli();
     let protocol = Protocol::from_config(cfg);
     let r_start = cfg.wall.r_start.unwrap();
-    let plastic = if cfg.material.plastic.unwrap() { t.hinges.len() * 16 } else { 0 };
+    let plastic = if cfg.material.plastic.unwrap() {
+        t.hinges.len() * 16
+    } else {
+        0
+    };
     // State (x, v, f), neighbour list (reference positions, CSR with ~16 partners, cell sort
     // scratch), topology (adjacency, bonds, triangles, hinges) and plastic state.
-    let expected = n * (72 + 24 + 4 + 64 + 20) + (t.adj.len() + t.adj_start.len()) * 4
+    let expected = n * (72 + 24 + 4 + 64 + 20)
+        + (t.adj.len() + t.adj_start.len()) * 4
         + t.bonds.len() * 8
         + t.triangles.len() * 12
         + t.hinges.len() * 16
@@ -91,7 +110,14 @@ pub fn describe(cfg: &Config) -> Info {
         hinge_colors: t.hinge_colors.len(),
         moduli,
         dt: cfg.dynamics.dt.unwrap(),
-        dt_max: moduli.dt_max(),
+        dt_max: crate::config::stability_dt(
+            &moduli,
+            cfg.self_avoidance.epsilon.unwrap(),
+            cfg.self_avoidance.sigma.unwrap(),
+            cfg.wall.epsilon.unwrap(),
+            cfg.wall.sigma.unwrap(),
+        ),
+        dt_max_flat_springs: moduli.dt_max(),
         epsilon: cfg.self_avoidance.epsilon.unwrap(),
         wall_epsilon: cfg.wall.epsilon.unwrap(),
         r_start,
@@ -119,33 +145,61 @@ impl Simulation {
         });
         let sa = &cfg.self_avoidance;
         let model = Model {
-            stretching: Stretching { k: moduli.k_lattice },
+            stretching: Stretching {
+                k: moduli.k_lattice,
+            },
             bending: Bending::new(moduli.kappa_lattice, law, sheet.topology.hinges.len()),
             wca: Wca::new(
-                WcaForm { epsilon: sa.epsilon.unwrap(), sigma: sa.sigma.unwrap() },
+                WcaForm {
+                    epsilon: sa.epsilon.unwrap(),
+                    sigma: sa.sigma.unwrap(),
+                },
                 sa.skin.unwrap(),
                 sa.overlap_limit.unwrap(),
             ),
             wall: Wall::new(
-                WcaForm { epsilon: cfg.wall.epsilon.unwrap(), sigma: cfg.wall.sigma.unwrap() },
+                WcaForm {
+                    epsilon: cfg.wall.epsilon.unwrap(),
+                    sigma: cfg.wall.sigma.unwrap(),
+                },
                 cfg.wall.r_start.unwrap(),
             ),
         };
         let d = &cfg.dynamics;
-        let x = perturbed_flat(&sheet.flat, d.perturbation.unwrap(), d.waviness.unwrap(), d.seed.unwrap());
+        let x = perturbed_flat(
+            &sheet.flat,
+            d.perturbation.unwrap(),
+            d.waviness.unwrap(),
+            d.seed.unwrap(),
+        );
         let n = x.len();
-        let sys = System { sheet, model, x, v: vec![Vec3::ZERO; n], f: vec![Vec3::ZERO; n], step: 0 };
-        let integrator = Langevin {
-            dt: d.dt.unwrap(),
-            gamma: d.gamma.unwrap(),
-            temperature: d.temperature.unwrap(),
-            noise: Noise::new(d.seed.unwrap()),
+        let sys = System {
+            sheet,
+            model,
+            x,
+            v: vec![Vec3::ZERO; n],
+            f: vec![Vec3::ZERO; n],
+            step: 0,
         };
+        let integrator = Langevin::new(
+            d.dt.unwrap(),
+            d.gamma.unwrap(),
+            d.temperature.unwrap(),
+            Noise::new(d.seed.unwrap()),
+        );
         let protocol = Protocol::from_config(&cfg);
         let pstate = protocol.initial(cfg.wall.r_start.unwrap());
         let hash = cfg.physics_hash();
-        let mut sim =
-            Simulation { cfg, sys, integrator, protocol, pstate, window_sum: 0.0, window_n: 0, hash };
+        let mut sim = Simulation {
+            cfg,
+            sys,
+            integrator,
+            protocol,
+            pstate,
+            window_sum: 0.0,
+            window_n: 0,
+            hash,
+        };
         sim.sys.refresh_forces().map_err(|f| sim.diverged(f))?;
         Ok(sim)
     }
@@ -153,12 +207,19 @@ impl Simulation {
     /// A simulation continued from a saved state of the same physics.
     pub fn from_saved(cfg: &Config, saved: SavedState, path: &Path) -> Result<Self, RunError> {
         let mut sim = Simulation::new(cfg)?;
-        let mismatch = |reason: String| RunError::Mismatch { path: path.to_owned(), reason };
+        let mismatch = |reason: String| RunError::Mismatch {
+            path: path.to_owned(),
+            reason,
+        };
         if saved.config_hash != sim.hash {
             return Err(mismatch("the checkpoint was written with a different model, protocol or seed (config hash differs); only [output] and [stop] may change between a run and its resume".into()));
         }
-        if saved.x.len() != sim.sys.beads() || saved.theta_p.len() != sim.sys.model.bending.theta_p.len() {
-            return Err(mismatch("bead or hinge count differs from the config's sheet".into()));
+        if saved.x.len() != sim.sys.beads()
+            || saved.theta_p.len() != sim.sys.model.bending.theta_p.len()
+        {
+            return Err(mismatch(
+                "bead or hinge count differs from the config's sheet".into(),
+            ));
         }
         sim.sys.x = saved.x;
         sim.sys.v = saved.v;
@@ -229,7 +290,9 @@ impl Simulation {
     }
 
     pub fn energies(&self) -> Energies {
-        self.sys.model.energies(&self.sys.sheet.topology, &self.sys.x)
+        self.sys
+            .model
+            .energies(&self.sys.sheet.topology, &self.sys.x)
     }
 
     /// The thermo row of the current state; closes the pressure averaging window.
@@ -256,7 +319,7 @@ impl Simulation {
             e_wall: e.e_wall,
             e_kin: ke,
             e_total: e.potential() + ke,
-            temperature: 2.0 * ke / (3.0 * self.sys.beads() as f64),
+            temperature: self.kinetic_temperature(),
             phase: match self.pstate.phase {
                 Phase::Compress => "compress",
                 Phase::Hold => "hold",
@@ -266,14 +329,24 @@ impl Simulation {
         }
     }
 
+    /// Kinetic temperature 2K/(3N) from the half-step velocities of the last step (exact for
+    /// harmonic modes at any dt; see `integrate::langevin`).
+    pub fn kinetic_temperature(&self) -> f64 {
+        2.0 * self.integrator.half_step_kinetic / (3.0 * self.sys.beads() as f64)
+    }
+
     /// The error for a fault at the current step, with advice.
     pub fn diverged(&self, fault: Fault) -> RunError {
         let c = &self.cfg;
         let dt = c.dynamics.dt.unwrap();
         let eps = c.self_avoidance.epsilon.unwrap();
         let advice = match &fault {
+            Fault::Escaped { r, .. } if *r > self.pstate.radius + 1.0 => format!(
+                "The bead was thrown far out: the integration became unstable. Lower dynamics.dt (now {dt}) or wall.speed (now {}).",
+                c.wall.speed.unwrap()
+            ),
             Fault::Escaped { .. } => format!(
-                "A bead crossed the wall: the wall is too soft for its speed. Lower wall.speed (now {}) or raise wall.epsilon (now {}).",
+                "A bead was pushed through the wall. Lower wall.speed (now {}) or dynamics.dt (now {dt}), or raise wall.epsilon (now {}).",
                 c.wall.speed.unwrap(), c.wall.epsilon.unwrap()
             ),
             Fault::Overlap { .. } => format!(
@@ -341,7 +414,9 @@ pub fn list_checkpoints(dir: &Path) -> Vec<PathBuf> {
 fn checkpoint(sim: &Simulation, out: &mut Outputs, keep: usize) -> Result<PathBuf, RunError> {
     out.thermo.flush().map_err(io_err(out.thermo.path()))?;
     out.holds.flush().map_err(io_err(out.holds.path()))?;
-    let path = out.checkpoint_dir().join(format!("step_{:012}.ckpt", sim.sys.step));
+    let path = out
+        .checkpoint_dir()
+        .join(format!("step_{:012}.ckpt", sim.sys.step));
     sim.saved(Kind::Checkpoint).write(&path)?;
     let all = list_checkpoints(&out.dir);
     for old in all.iter().take(all.len().saturating_sub(keep)) {
@@ -351,7 +426,9 @@ fn checkpoint(sim: &Simulation, out: &mut Outputs, keep: usize) -> Result<PathBu
 }
 
 fn snapshot(sim: &Simulation, dir: &Path) -> Result<(), RunError> {
-    let path = dir.join("snapshots").join(format!("step_{:012}.state", sim.sys.step));
+    let path = dir
+        .join("snapshots")
+        .join(format!("step_{:012}.state", sim.sys.step));
     sim.saved(Kind::Snapshot).write(&path)?;
     Ok(())
 }
@@ -372,7 +449,10 @@ pub fn run(cfg: &Config, dir: &Path, resume: bool, opts: &RunOptions) -> Result<
             }
         }
         let Some((path, saved)) = found else {
-            return Err(RunError::Mismatch { path: dir.join("checkpoints"), reason: "no readable checkpoint".into() });
+            return Err(RunError::Mismatch {
+                path: dir.join("checkpoints"),
+                reason: "no readable checkpoint".into(),
+            });
         };
         info!(checkpoint = %path.display(), step = saved.step, "resuming");
         let step = saved.step;
@@ -384,7 +464,9 @@ pub fn run(cfg: &Config, dir: &Path, resume: bool, opts: &RunOptions) -> Result<
         sim
     } else {
         if dir.join("checkpoints").exists() && !opts.force {
-            return Err(RunError::ExistingRun { dir: dir.to_owned() });
+            return Err(RunError::ExistingRun {
+                dir: dir.to_owned(),
+            });
         }
         if opts.force {
             for sub in ["checkpoints", "snapshots"] {
@@ -427,12 +509,17 @@ pub fn run(cfg: &Config, dir: &Path, resume: bool, opts: &RunOptions) -> Result<
         checkpoint(&sim, &mut out, keep)?;
     }
     let r_start = sim.cfg.wall.r_start.unwrap();
-    let bar = progress_bar(opts.progress, sim.protocol.estimated_steps(r_start), sim.sys.step);
+    let bar = progress_bar(
+        opts.progress,
+        sim.protocol.estimated_steps(r_start),
+        sim.sys.step,
+    );
     info!(beads = sim.sys.beads(), step = sim.sys.step, "running");
     let t0 = Instant::now();
     let first_step = sim.sys.step;
     let mut last_ckpt = list_checkpoints(dir).last().cloned();
-    let mut done = sim.pstate.phase == Phase::Finished || max_steps.is_some_and(|m| sim.sys.step >= m);
+    let mut done =
+        sim.pstate.phase == Phase::Finished || max_steps.is_some_and(|m| sim.sys.step >= m);
     while !done {
         let ev = match sim.step() {
             Ok(ev) => ev,
@@ -443,12 +530,27 @@ pub fn run(cfg: &Config, dir: &Path, resume: bool, opts: &RunOptions) -> Result<
                 let _ = sim.saved(Kind::Snapshot).write(&fail);
                 let err = sim.diverged(fault);
                 let kept = match &last_ckpt {
-                    Some(p) => format!("The last good checkpoint is {}; the failed state is in {}.", p.display(), fail.display()),
+                    Some(p) => format!(
+                        "The last good checkpoint is {}; the failed state is in {}.",
+                        p.display(),
+                        fail.display()
+                    ),
                     None => "No checkpoint was written yet.".into(),
                 };
                 return Err(match err {
-                    RunError::Diverged { step, time, r_wall, d1, fault, advice } => RunError::Diverged {
-                        step, time, r_wall, d1, fault,
+                    RunError::Diverged {
+                        step,
+                        time,
+                        r_wall,
+                        d1,
+                        fault,
+                        advice,
+                    } => RunError::Diverged {
+                        step,
+                        time,
+                        r_wall,
+                        d1,
+                        fault,
                         advice: format!("{advice}\n{kept}"),
                     },
                     e => e,
@@ -457,9 +559,16 @@ pub fn run(cfg: &Config, dir: &Path, resume: bool, opts: &RunOptions) -> Result<
         };
         let step = sim.sys.step;
         match ev {
-            StepEvent::HoldStarted(k) => info!(stage = k, r_wall = sim.pstate.radius, step, "hold started"),
+            StepEvent::HoldStarted(k) => {
+                info!(stage = k, r_wall = sim.pstate.radius, step, "hold started")
+            }
             StepEvent::HoldEnded(h) => {
-                info!(stage = h.stage, pressure = h.pressure, steps = h.steps, "hold ended");
+                info!(
+                    stage = h.stage,
+                    pressure = h.pressure,
+                    steps = h.steps,
+                    "hold ended"
+                );
                 let e = sim.energies();
                 let row = HoldRow {
                     stage: h.stage,
@@ -489,7 +598,10 @@ pub fn run(cfg: &Config, dir: &Path, resume: bool, opts: &RunOptions) -> Result<
                 done = true;
                 sim.pstate.phase = Phase::Finished;
             }
-            bar.set_message(format!("R = {:.3}  D1 = {:.4}  P* = {:.3e}", row.r_wall, row.d1, row.p_star));
+            bar.set_message(format!(
+                "R = {:.3}  D1 = {:.4}  P* = {:.3e}",
+                row.r_wall, row.d1, row.p_star
+            ));
             out.thermo.write(&row).map_err(io_err(out.thermo.path()))?;
         }
         if step % snapshot_every == 0 || done {

@@ -23,7 +23,8 @@ impl System {
 
     /// Recomputes forces at the current state, without any plastic update.
     pub fn refresh_forces(&mut self) -> Result<(), Fault> {
-        self.model.forces(&self.sheet.topology, &self.x, &mut self.f, false)
+        self.model
+            .forces(&self.sheet.topology, &self.x, &mut self.f, false)
     }
 
     pub fn kinetic_energy(&self) -> f64 {
@@ -68,17 +69,25 @@ pub fn perturbed_flat(flat: &[Vec3], amp: f64, waviness: f64, seed: u64) -> Vec<
         .map(|_| {
             let [a, b, c] = g.next3();
             let [d, _, _] = g.next3();
-            let wavelength = radius * 2f64.powf(2.0 * (a + 0.5) - 1.0) ;
+            let wavelength = radius * 2f64.powf(2.0 * (a + 0.5) - 1.0);
             let q = std::f64::consts::TAU / wavelength;
             let dir = std::f64::consts::TAU * (b + 0.5);
-            [q * dir.cos(), q * dir.sin(), std::f64::consts::TAU * (c + 0.5), 1.0 + d]
+            [
+                q * dir.cos(),
+                q * dir.sin(),
+                std::f64::consts::TAU * (c + 0.5),
+                1.0 + d,
+            ]
         })
         .collect();
     let norm: f64 = (waves.iter().map(|w| 0.5 * w[3] * w[3]).sum::<f64>()).sqrt();
     flat.iter()
         .map(|p| {
             let [_, _, c] = g.next3();
-            let smooth: f64 = waves.iter().map(|w| w[3] * (w[0] * p.x + w[1] * p.y + w[2]).cos()).sum();
+            let smooth: f64 = waves
+                .iter()
+                .map(|w| w[3] * (w[0] * p.x + w[1] * p.y + w[2]).cos())
+                .sum();
             Vec3::new(p.x, p.y, waviness * smooth / norm + 2.0 * amp * c)
         })
         .collect()

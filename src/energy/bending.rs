@@ -33,7 +33,12 @@ impl Bending {
             Some(law) => (vec![0.0; hinges], vec![law.yield_angle; hinges]),
             None => (Vec::new(), Vec::new()),
         };
-        Bending { kappa, plastic, theta_p, yield_now }
+        Bending {
+            kappa,
+            plastic,
+            theta_p,
+            yield_now,
+        }
     }
 
     #[inline(always)]
@@ -78,13 +83,32 @@ impl Bending {
         f: &mut [Vec3],
         plastic_update: bool,
     ) -> Result<(), Fault> {
-        let kappa = self.kappa;
         let law = if plastic_update { self.plastic } else { None };
+        let state = (
+            SharedMut(self.theta_p.as_mut_ptr()),
+            SharedMut(self.yield_now.as_mut_ptr()),
+        );
+        // SAFETY: `state` points into vectors borrowed mutably for the whole call.
+        unsafe { self.scatter(topo, x, f, state, law) }
+    }
+
+    /// The hinge loop. Writes the plastic state only when `law` is given.
+    ///
+    /// # Safety
+    /// With `law = Some(..)`, `state` must point to the hinge state vectors with no other access
+    /// to them during the call.
+    unsafe fn scatter(
+        &self,
+        topo: &Topology,
+        x: &[Vec3],
+        f: &mut [Vec3],
+        (tp, yn): (SharedMut<f64>, SharedMut<f64>),
+        law: Option<PlasticLaw>,
+    ) -> Result<(), Fault> {
+        let kappa = self.kappa;
         let fp = SharedMut(f.as_mut_ptr());
         let bad = AtomicUsize::new(usize::MAX);
         let elastic = self.theta_p.is_empty();
-        let tp = SharedMut(self.theta_p.as_mut_ptr());
-        let yn = SharedMut(self.yield_now.as_mut_ptr());
         for range in &topo.hinge_colors {
             topo.hinges[range.clone()]
                 .par_iter()
@@ -101,11 +125,13 @@ impl Bending {
                     let de = if elastic {
                         kappa * g.sin
                     } else {
-                        // SAFETY: hinge h is visited by exactly one task.
-                        let (theta_p, yield_now) = unsafe { (tp.get(h), yn.get(h)) };
-                        if let Some(law) = law {
-                            law.return_map(g.theta(), theta_p, yield_now);
-                        }
+                        // SAFETY: hinge h is visited by exactly one task; written only with a law.
+                        let theta_p = unsafe {
+                            if let Some(law) = law {
+                                law.return_map(g.theta(), tp.get(h), yn.get(h));
+                            }
+                            *tp.get(h)
+                        };
                         let (sp, cp) = theta_p.sin_cos();
                         kappa * (g.sin * cp - g.cos * sp)
                     };
@@ -136,10 +162,12 @@ impl EnergyTerm for Bending {
 
     /// Forces at the frozen plastic state (no return map).
     fn add_forces(&self, topo: &Topology, x: &[Vec3], f: &mut [Vec3]) {
-        // The frozen-state force never mutates the state, so a clone-free path is possible, but
-        // this entry point is for checks; the integrator uses `add_forces_checked`.
-        let mut me = self.clone();
-        let _ = me.add_forces_checked(topo, x, f, false);
+        let state = (
+            SharedMut(self.theta_p.as_ptr() as *mut f64),
+            SharedMut(self.yield_now.as_ptr() as *mut f64),
+        );
+        // SAFETY: without a law the state is only read.
+        let _ = unsafe { self.scatter(topo, x, f, state, None) };
     }
 
     /// Half of each hinge's energy to each bead of its shared edge, where the fold lives.

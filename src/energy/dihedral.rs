@@ -49,7 +49,11 @@ pub fn hinge_geometry(xa: Vec3, xb: Vec3, xc: Vec3, xd: Vec3) -> Option<HingeGeo
     let s3 = b3.dot(b2) / b22;
     let gb = -ga - ga * s1 + gd * s3;
     let gc = -gd + ga * s1 - gd * s3;
-    Some(HingeGeometry { cos, sin, grad: [ga, gb, gc, gd] })
+    Some(HingeGeometry {
+        cos,
+        sin,
+        grad: [ga, gb, gc, gd],
+    })
 }
 
 #[cfg(test)]
@@ -95,7 +99,11 @@ mod tests {
                 p[k][d] += e;
                 m[k][d] -= e;
                 let fd = (th(&p) - th(&m)) / (2.0 * e);
-                assert!((fd - g.grad[k][d]).abs() < 1e-7, "bead {k} dim {d}: {fd} vs {}", g.grad[k][d]);
+                assert!(
+                    (fd - g.grad[k][d]).abs() < 1e-7,
+                    "bead {k} dim {d}: {fd} vs {}",
+                    g.grad[k][d]
+                );
             }
         }
     }

@@ -73,10 +73,17 @@ impl std::fmt::Display for Fault {
                 write!(f, "a triangle of hinge {hinge} collapsed to zero area")
             }
             Fault::Overlap { i, j, r } => {
-                write!(f, "beads {i} and {j} overlap (distance {r:.4}, below the overlap limit)")
+                write!(
+                    f,
+                    "beads {i} and {j} overlap (distance {r:.4}, below the overlap limit)"
+                )
             }
-            Fault::Escaped { bead, r } => write!(f, "bead {bead} is outside the wall (|r| = {r:.4})"),
-            Fault::NonFinite { bead } => write!(f, "bead {bead} has a non-finite position (NaN or infinity)"),
+            Fault::Escaped { bead, r } => {
+                write!(f, "bead {bead} is outside the wall (|r| = {r:.4})")
+            }
+            Fault::NonFinite { bead } => {
+                write!(f, "bead {bead} has a non-finite position (NaN or infinity)")
+            }
         }
     }
 }
@@ -117,7 +124,8 @@ impl Model {
         f.iter_mut().for_each(|v| *v = Vec3::ZERO);
         self.wca.nlist.update(topo, x);
         self.stretching.add_forces(topo, x, f);
-        self.bending.add_forces_checked(topo, x, f, plastic_update)?;
+        self.bending
+            .add_forces_checked(topo, x, f, plastic_update)?;
         self.wca.add_forces_checked(topo, x, f)?;
         self.wall.add_forces_checked(x, f)?;
         Ok(())

@@ -48,7 +48,10 @@ pub fn wrap(a: f64) -> f64 {
 
 impl PlasticLaw {
     pub fn initial(&self) -> PlasticState {
-        PlasticState { theta_p: 0.0, yield_now: self.yield_angle }
+        PlasticState {
+            theta_p: 0.0,
+            yield_now: self.yield_angle,
+        }
     }
 
     /// The return map for a hinge now at angle θ; returns whether it yielded.
@@ -65,8 +68,9 @@ impl PlasticLaw {
         }
     }
 
-    /// The elastic angle φ(θ) of the analytic bilinear curve for a loading history given as the
-    /// list of turning points of θ (starting from a flat, virgin hinge); used by tests and docs.
+    /// The elastic angle φ(θ) of the analytic bilinear curve for a loading history: the turning
+    /// points of θ followed by the current θ (starting from a flat, virgin hinge); returns φ at
+    /// the last entry. Used by tests and docs.
     pub fn analytic_elastic_angle(&self, path: &[f64]) -> f64 {
         let mut st = self.initial();
         let mut prev = 0.0;
@@ -91,7 +95,10 @@ mod tests {
 
     #[test]
     fn bilinear_loading_unloading_reloading() {
-        let law = PlasticLaw { yield_angle: 0.2, hardening: 0.5 };
+        let law = PlasticLaw {
+            yield_angle: 0.2,
+            hardening: 0.5,
+        };
         let mut st = law.initial();
         let mut drive = |t: f64, st: &mut PlasticState| {
             law.return_map(t, &mut st.theta_p, &mut st.yield_now);
@@ -112,14 +119,25 @@ mod tests {
         assert_eq!(drive(0.0, &mut st), -st.theta_p);
         assert!((st.theta_p - 0.5 * (tmax - 0.2)).abs() < 1e-12);
         // Reload: elastic up to the earlier maximum...
-        assert!(!law.return_map(tmax - 1e-9, &mut st.theta_p.clone(), &mut st.yield_now.clone()));
+        assert!(!law.return_map(
+            tmax - 1e-9,
+            &mut st.theta_p.clone(),
+            &mut st.yield_now.clone()
+        ));
         // ...and yielding beyond it.
-        assert!(law.return_map(tmax + 1e-3, &mut st.theta_p.clone(), &mut st.yield_now.clone()));
+        assert!(law.return_map(
+            tmax + 1e-3,
+            &mut st.theta_p.clone(),
+            &mut st.yield_now.clone()
+        ));
     }
 
     #[test]
     fn one_big_step_equals_many_small_ones() {
-        let law = PlasticLaw { yield_angle: 0.17, hardening: 0.5 };
+        let law = PlasticLaw {
+            yield_angle: 0.17,
+            hardening: 0.5,
+        };
         let mut a = law.initial();
         law.return_map(0.9, &mut a.theta_p, &mut a.yield_now);
         let mut b = law.initial();

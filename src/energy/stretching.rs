@@ -36,20 +36,25 @@ impl EnergyTerm for Stretching {
 
     fn add_forces(&self, topo: &Topology, x: &[Vec3], f: &mut [Vec3]) {
         let k = self.k;
-        f.par_iter_mut().with_min_len(crate::par::CHUNK).enumerate().for_each(|(i, fi)| {
-            let xi = x[i];
-            let mut acc = Vec3::ZERO;
-            for &j in topo.bonded(i) {
-                let d = xi - x[j as usize];
-                let r = d.length();
-                acc -= d * (k * (r - 1.0) / r);
-            }
-            *fi += acc;
-        });
+        f.par_iter_mut()
+            .with_min_len(crate::par::CHUNK)
+            .enumerate()
+            .for_each(|(i, fi)| {
+                let xi = x[i];
+                let mut acc = Vec3::ZERO;
+                for &j in topo.bonded(i) {
+                    let d = xi - x[j as usize];
+                    let r = d.length();
+                    acc -= d * (k * (r - 1.0) / r);
+                }
+                *fi += acc;
+            });
     }
 
     fn add_bead_energies(&self, topo: &Topology, x: &[Vec3], e: &mut [f64]) {
-        e.par_iter_mut().enumerate().for_each(|(i, ei)| *ei += self.bead_energy(topo, x, i));
+        e.par_iter_mut()
+            .enumerate()
+            .for_each(|(i, ei)| *ei += self.bead_energy(topo, x, i));
     }
 }
 

@@ -20,7 +20,12 @@ pub struct Wall {
 
 impl Wall {
     pub fn new(form: WcaForm, radius: f64) -> Self {
-        Wall { form, radius, normal_force: 0.0, partial: Vec::new() }
+        Wall {
+            form,
+            radius,
+            normal_force: 0.0,
+            partial: Vec::new(),
+        }
     }
 
     /// Pressure of the last force evaluation.
@@ -52,8 +57,10 @@ impl Wall {
         self.partial.resize(x.len().div_ceil(CHUNK), 0.0);
         let mut partial = std::mem::take(&mut self.partial);
         let me = &*self;
-        f.par_chunks_mut(CHUNK).zip(partial.par_iter_mut()).enumerate().for_each(
-            |(c, (fc, part))| {
+        f.par_chunks_mut(CHUNK)
+            .zip(partial.par_iter_mut())
+            .enumerate()
+            .for_each(|(c, (fc, part))| {
                 let mut sum = 0.0;
                 for (k, fi) in fc.iter_mut().enumerate() {
                     let i = c * CHUNK + k;
@@ -70,14 +77,16 @@ impl Wall {
                     }
                 }
                 *part = sum;
-            },
-        );
+            });
         self.normal_force = partial.iter().sum();
         self.partial = partial;
         match bad.into_inner() {
             usize::MAX => Ok(()),
             bead if !x[bead].is_finite() => Err(Fault::NonFinite { bead }),
-            bead => Err(Fault::Escaped { bead, r: x[bead].length() }),
+            bead => Err(Fault::Escaped {
+                bead,
+                r: x[bead].length(),
+            }),
         }
     }
 }
@@ -96,7 +105,9 @@ impl EnergyTerm for Wall {
     }
 
     fn add_bead_energies(&self, _topo: &Topology, x: &[Vec3], e: &mut [f64]) {
-        e.par_iter_mut().enumerate().for_each(|(i, ei)| *ei += self.eval(x[i].length()).0);
+        e.par_iter_mut()
+            .enumerate()
+            .for_each(|(i, ei)| *ei += self.eval(x[i].length()).0);
     }
 }
 
@@ -111,7 +122,13 @@ mod tests {
         let s = Sheet::disc(3.5);
         let x = crate::system::jiggled(&s.flat, 0.3, seed);
         let rmax = x.iter().map(|p| p.length()).fold(0.0, f64::max);
-        let wall = Wall::new(WcaForm { epsilon: 3.0, sigma: 0.45 }, rmax + 0.3);
+        let wall = Wall::new(
+            WcaForm {
+                epsilon: 3.0,
+                sigma: 0.45,
+            },
+            rmax + 0.3,
+        );
         (s, x, wall)
     }
 
@@ -151,6 +168,9 @@ mod tests {
         let (_, mut x, mut wall) = pressed(1);
         x[3] = Vec3::new(wall.radius + 0.1, 0.0, 0.0);
         let mut f = vec![Vec3::ZERO; x.len()];
-        assert!(matches!(wall.add_forces_checked(&x, &mut f), Err(Fault::Escaped { bead: 3, .. })));
+        assert!(matches!(
+            wall.add_forces_checked(&x, &mut f),
+            Err(Fault::Escaped { bead: 3, .. })
+        ));
     }
 }

@@ -46,7 +46,11 @@ pub struct Wca {
 
 impl Wca {
     pub fn new(form: WcaForm, skin: f64, overlap_limit: f64) -> Self {
-        Wca { form, nlist: NeighborList::new(form.cutoff(), skin), overlap_limit }
+        Wca {
+            form,
+            nlist: NeighborList::new(form.cutoff(), skin),
+            overlap_limit,
+        }
     }
 
     #[inline(always)]
@@ -73,26 +77,33 @@ impl Wca {
         let lim2 = (self.overlap_limit * form.sigma).powi(2);
         // Packed (bead, partner) of the first overlap found, u64::MAX if none.
         let bad = AtomicU64::new(u64::MAX);
-        f.par_iter_mut().with_min_len(crate::par::CHUNK).enumerate().for_each(|(i, fi)| {
-            let xi = x[i];
-            let mut acc = Vec3::ZERO;
-            for &j in self.nlist.neighbors(i) {
-                let d = xi - x[j as usize];
-                let r2 = d.length_squared();
-                if r2 < rc2 {
-                    if r2 < lim2 {
-                        bad.fetch_min(((i as u64) << 32) | j as u64, Ordering::Relaxed);
+        f.par_iter_mut()
+            .with_min_len(crate::par::CHUNK)
+            .enumerate()
+            .for_each(|(i, fi)| {
+                let xi = x[i];
+                let mut acc = Vec3::ZERO;
+                for &j in self.nlist.neighbors(i) {
+                    let d = xi - x[j as usize];
+                    let r2 = d.length_squared();
+                    if r2 < rc2 {
+                        if r2 < lim2 {
+                            bad.fetch_min(((i as u64) << 32) | j as u64, Ordering::Relaxed);
+                        }
+                        acc += d * form.eval(r2).1;
                     }
-                    acc += d * form.eval(r2).1;
                 }
-            }
-            *fi += acc;
-        });
+                *fi += acc;
+            });
         match bad.into_inner() {
             u64::MAX => Ok(()),
             p => {
                 let (i, j) = ((p >> 32) as usize, (p & 0xffff_ffff) as usize);
-                Err(Fault::Overlap { i, j, r: x[i].distance(x[j]) })
+                Err(Fault::Overlap {
+                    i,
+                    j,
+                    r: x[i].distance(x[j]),
+                })
             }
         }
     }
@@ -112,7 +123,9 @@ impl EnergyTerm for Wca {
     }
 
     fn add_bead_energies(&self, _topo: &Topology, x: &[Vec3], e: &mut [f64]) {
-        e.par_iter_mut().enumerate().for_each(|(i, ei)| *ei += self.bead_energy(x, i));
+        e.par_iter_mut()
+            .enumerate()
+            .for_each(|(i, ei)| *ei += self.bead_energy(x, i));
     }
 }
 
@@ -126,7 +139,10 @@ mod tests {
     /// Two beads: exact energy and force, zero beyond the cut-off.
     #[test]
     fn single_pair() {
-        let form = WcaForm { epsilon: 2.0, sigma: 0.9 };
+        let form = WcaForm {
+            epsilon: 2.0,
+            sigma: 0.9,
+        };
         let rc = form.cutoff();
         let (e, f) = form.eval((rc * 0.999999999).powi(2));
         assert!(e.abs() < 1e-7 && f.abs() < 1e-6);
@@ -164,7 +180,14 @@ mod tests {
     #[test]
     fn flat_sheet_beads_do_not_interact() {
         let s = Sheet::disc(5.5);
-        let mut t = Wca::new(WcaForm { epsilon: 1.0, sigma: 0.9 }, 0.3, 0.5);
+        let mut t = Wca::new(
+            WcaForm {
+                epsilon: 1.0,
+                sigma: 0.9,
+            },
+            0.3,
+            0.5,
+        );
         t.nlist.build(&s.topology, &s.flat);
         assert_eq!(t.energy(&s.topology, &s.flat), 0.0);
     }

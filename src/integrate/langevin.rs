@@ -1,59 +1,102 @@
-//! Langevin dynamics by the BAOAB splitting (Leimkuhler & Matthews, 2013): half kick (B), half
-//! drift (A), exact Ornstein–Uhlenbeck velocity update (O), half drift (A), then forces at the
-//! new positions and the second half kick (B). With γ = 0 it is velocity Verlet (NVE); with
-//! T = 0 the O step is pure viscous damping v ← e^(−γdt) v.
+//! Langevin dynamics by the Grønbech-Jensen–Farago (GJF) Verlet-type integrator
+//! (Mol. Phys. 111, 983, 2013), with unit masses:
 //!
-//! The O step draws one noise vector per bead per step from the counter-based generator keyed
-//! by (seed, step, bead). The noise is uniform with unit variance, √12·U(−1/2, 1/2), as in
-//! LAMMPS' `fix langevin`: the O step then keeps the exact second moment, so ⟨E_kin⟩ = (3/2)NT.
+//! x ← x + b·dt·v + (b·dt²/2)·f + (b·dt/2)·β
+//! v ← a·v + (dt/2)(a·f + f') + b·β
+//!
+//! a = (1 − γdt/2)/(1 + γdt/2), b = 1/(1 + γdt/2), f' the force at the new positions and β a noise
+//! vector of variance 2γT·dt per component. For γ = 0 it is velocity Verlet (NVE); for T = 0 it
+//! is deterministic viscous damping. GJF samples the configurational distribution exactly for
+//! harmonic systems at any stable time step, and its on-site kinetic temperature is
+//! T(1 − γdt/2), for every mode, independently of the mode's stiffness (BAOAB and the
+//! LAMMPS-style Verlet-with-friction are biased by the stiff bond modes at dt near stability).
+//!
+//! GJF's on-site velocity v is what velocity Verlet conserves energy with, but its kinetic
+//! temperature is biased by the stiff modes at dt near stability (by about −3% for this sheet at
+//! the default dt). The "2GJ" half-step velocity u = (x_{n+1} − x_n)/(√b·dt) (Grønbech-Jensen,
+//! Mol. Phys. 118, e1662506, 2020) has the exact kinetic temperature for harmonic modes at any dt:
+//! crumple reports the temperature from u and the kinetic energy (for energy balances) from v.
+//!
+//! The noise is drawn per bead per step from the counter-based generator keyed by
+//! (seed, step, bead) and is uniform with the right variance, √12·U(−1/2, 1/2), as in LAMMPS'
+//! `fix langevin`: the second moments, which set temperatures, are those of Gaussian noise.
 
 use crate::par::CHUNK;
 use crate::rng::Noise;
 use crate::Vec3;
 use rayon::prelude::*;
 
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct Langevin {
     pub dt: f64,
     pub gamma: f64,
     pub temperature: f64,
     pub noise: Noise,
+    /// ½Σu² of the last step (half-step 2GJ velocities).
+    pub half_step_kinetic: f64,
+    partial: Vec<f64>,
 }
 
 impl Langevin {
-    /// B A O A: from step `step` to `step + 1`, with the forces `f` of the current positions.
-    pub fn first_half(&self, x: &mut [Vec3], v: &mut [Vec3], f: &[Vec3], step: u64) {
+    pub fn new(dt: f64, gamma: f64, temperature: f64, noise: Noise) -> Self {
+        Langevin {
+            dt,
+            gamma,
+            temperature,
+            noise,
+            half_step_kinetic: 0.0,
+            partial: Vec::new(),
+        }
+    }
+
+    fn coefficients(&self) -> (f64, f64) {
+        let g = 0.5 * self.gamma * self.dt;
+        ((1.0 - g) / (1.0 + g), 1.0 / (1.0 + g))
+    }
+
+    /// Position update and the first part of the velocity update, from step `step` to
+    /// `step + 1`, with the forces `f` of the current positions.
+    pub fn first_half(&mut self, x: &mut [Vec3], v: &mut [Vec3], f: &[Vec3], step: u64) {
         let dt = self.dt;
-        let h = 0.5 * dt;
-        let c1 = (-self.gamma * dt).exp();
-        let c2 = ((1.0 - c1 * c1) * self.temperature).sqrt() * 12f64.sqrt();
-        let thermal = c2 > 0.0;
-        let damped = self.gamma > 0.0;
+        let (a, b) = self.coefficients();
+        let sigma = (2.0 * self.gamma * self.temperature * dt).sqrt() * 12f64.sqrt();
+        let thermal = sigma > 0.0;
         let noise = self.noise;
+        // |Δx|² / (b dt²) = |u|².
+        let u_scale = 1.0 / (b * dt * dt);
+        self.partial.resize(x.len().div_ceil(CHUNK), 0.0);
         x.par_chunks_mut(CHUNK)
             .zip(v.par_chunks_mut(CHUNK))
             .zip(f.par_chunks(CHUNK))
+            .zip(self.partial.par_iter_mut())
             .enumerate()
-            .for_each(|(c, ((xc, vc), fc))| {
+            .for_each(|(c, (((xc, vc), fc), part))| {
                 let mut g = thermal.then(|| noise.at(step + 1, c * CHUNK));
+                let mut u2 = 0.0;
                 for ((xi, vi), fi) in xc.iter_mut().zip(vc.iter_mut()).zip(fc) {
-                    *vi += *fi * h;
-                    *xi += *vi * h;
-                    if damped {
-                        *vi *= c1;
-                    }
-                    if let Some(g) = g.as_mut() {
-                        let [a, b, d] = g.next3();
-                        *vi += Vec3::new(a, b, d) * c2;
-                    }
-                    *xi += *vi * h;
+                    let beta = match g.as_mut() {
+                        Some(g) => {
+                            let [p, q, r] = g.next3();
+                            Vec3::new(p, q, r) * sigma
+                        }
+                        None => Vec3::ZERO,
+                    };
+                    let dx = (*vi * dt + *fi * (0.5 * dt * dt) + beta * (0.5 * dt)) * b;
+                    *xi += dx;
+                    u2 += dx.length_squared();
+                    *vi = *vi * a + *fi * (0.5 * dt * a) + beta * b;
                 }
+                *part = u2 * u_scale;
             });
+        self.half_step_kinetic = 0.5 * self.partial.iter().sum::<f64>();
     }
 
-    /// The closing half kick with the forces of the new positions.
+    /// The closing velocity update with the forces of the new positions.
     pub fn second_half(&self, v: &mut [Vec3], f: &[Vec3]) {
         let h = 0.5 * self.dt;
-        v.par_iter_mut().with_min_len(CHUNK).zip(f.par_iter()).for_each(|(vi, fi)| *vi += *fi * h);
+        v.par_iter_mut()
+            .with_min_len(CHUNK)
+            .zip(f.par_iter())
+            .for_each(|(vi, fi)| *vi += *fi * h);
     }
 }

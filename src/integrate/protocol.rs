@@ -175,7 +175,9 @@ impl Protocol {
     pub fn estimated_steps(&self, r_start: f64) -> Option<u64> {
         let hold_steps: u64 = self.holds.iter().map(|h| h.steps).sum();
         let by_radius = match self.stop {
-            Stop::Radius(r) => Some(((r_start - r) / (self.speed * self.dt)).ceil() as u64 + hold_steps),
+            Stop::Radius(r) => {
+                Some(((r_start - r) / (self.speed * self.dt)).ceil() as u64 + hold_steps)
+            }
             Stop::PStar(_) => None,
         };
         match (by_radius, self.max_steps) {
@@ -195,7 +197,12 @@ mod tests {
             // 1/8 per step: exact in binary, so the radii below are exact.
             speed: 1.0,
             dt: 0.125,
-            holds: vec![Hold { r_wall: 9.0, steps: 5, ke_tol: None, average_steps: 2 }],
+            holds: vec![Hold {
+                r_wall: 9.0,
+                steps: 5,
+                ke_tol: None,
+                average_steps: 2,
+            }],
             stop: Stop::Radius(8.0),
             max_steps: None,
         };

@@ -56,7 +56,10 @@ pub struct SavedState {
 #[derive(Debug, thiserror::Error)]
 pub enum StateError {
     #[error("{path}: {source}")]
-    Io { path: String, source: std::io::Error },
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
     #[error("{path}: not a crumple state file (bad magic)")]
     Magic { path: String },
     #[error("{path}: state file version {found}, this crumple reads version {VERSION}")]
@@ -151,7 +154,10 @@ impl SavedState {
         let mut r = R(b, 8);
         let version = r.u32().ok_or_else(corrupt)?;
         if version != VERSION {
-            return Err(StateError::Version { path: path.into(), found: version });
+            return Err(StateError::Version {
+                path: path.into(),
+                found: version,
+            });
         }
         if b.len() < HEADER_BYTES + 32 {
             return Err(corrupt());
@@ -188,7 +194,9 @@ impl SavedState {
             let window_sum = r.f64()?;
             let window_n = r.u64()?;
             let mut vecs = |k: usize| -> Option<Vec<Vec3>> {
-                (0..k).map(|_| Some(Vec3::new(r.f64()?, r.f64()?, r.f64()?))).collect()
+                (0..k)
+                    .map(|_| Some(Vec3::new(r.f64()?, r.f64()?, r.f64()?)))
+                    .collect()
             };
             let x = vecs(n)?;
             let v = vecs(n)?;
@@ -220,13 +228,18 @@ impl SavedState {
 
     pub fn read(path: &Path) -> Result<Self, StateError> {
         let p = path.display().to_string();
-        let b = std::fs::read(path).map_err(|source| StateError::Io { path: p.clone(), source })?;
+        let b = std::fs::read(path).map_err(|source| StateError::Io {
+            path: p.clone(),
+            source,
+        })?;
         Self::from_bytes(&b, &p)
     }
 
     pub fn write(&self, path: &Path) -> Result<(), StateError> {
-        super::write_atomic(path, &self.to_bytes())
-            .map_err(|source| StateError::Io { path: path.display().to_string(), source })
+        super::write_atomic(path, &self.to_bytes()).map_err(|source| StateError::Io {
+            path: path.display().to_string(),
+            source,
+        })
     }
 }
 
@@ -250,7 +263,10 @@ mod tests {
             },
             window_sum: 0.5,
             window_n: 9,
-            x: vec![Vec3::new(1.0, -2.0, 0.125), Vec3::new(f64::MIN_POSITIVE, 3.0, 4.0)],
+            x: vec![
+                Vec3::new(1.0, -2.0, 0.125),
+                Vec3::new(f64::MIN_POSITIVE, 3.0, 4.0),
+            ],
             v: vec![Vec3::new(0.1, 0.2, 0.3), Vec3::ZERO],
             theta_p: vec![0.01, -0.02, 0.03],
             yield_now: vec![0.2, 0.3, 0.4],
@@ -274,9 +290,15 @@ mod tests {
         }
         let mut c = b.clone();
         c[200] ^= 1;
-        assert!(matches!(SavedState::from_bytes(&c, "t"), Err(StateError::Corrupt { .. })));
+        assert!(matches!(
+            SavedState::from_bytes(&c, "t"),
+            Err(StateError::Corrupt { .. })
+        ));
         let mut v = b;
         v[8] = 9;
-        assert!(matches!(SavedState::from_bytes(&v, "t"), Err(StateError::Version { found: 9, .. })));
+        assert!(matches!(
+            SavedState::from_bytes(&v, "t"),
+            Err(StateError::Version { found: 9, .. })
+        ));
     }
 }

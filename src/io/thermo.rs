@@ -19,8 +19,10 @@ pub struct ThermoRow {
     pub e_bend: f64,
     pub e_wca: f64,
     pub e_wall: f64,
+    /// Kinetic energy of the on-site velocities (conserved with the potential in NVE).
     pub e_kin: f64,
     pub e_total: f64,
+    /// Kinetic temperature from the half-step velocities of the last step.
     pub temperature: f64,
     pub phase: &'static str,
     pub nlist_builds: u64,
@@ -54,8 +56,13 @@ impl Table {
     pub fn open(path: &Path) -> std::io::Result<Table> {
         let exists = path.metadata().map(|m| m.len() > 0).unwrap_or(false);
         let file = OpenOptions::new().create(true).append(true).open(path)?;
-        let writer = csv::WriterBuilder::new().has_headers(!exists).from_writer(file);
-        Ok(Table { path: path.to_owned(), writer })
+        let writer = csv::WriterBuilder::new()
+            .has_headers(!exists)
+            .from_writer(file);
+        Ok(Table {
+            path: path.to_owned(),
+            writer,
+        })
     }
 
     pub fn write<T: Serialize>(&mut self, row: &T) -> std::io::Result<()> {
@@ -118,7 +125,11 @@ mod tests {
         let p = dir.path().join("t.csv");
         let mut t = Table::open(&p).unwrap();
         for s in 0..5 {
-            t.write(&Row { step: s * 10, v: 0.1 * s as f64 }).unwrap();
+            t.write(&Row {
+                step: s * 10,
+                v: 0.1 * s as f64,
+            })
+            .unwrap();
         }
         t.flush().unwrap();
         drop(t);

@@ -43,7 +43,11 @@ mod tests {
     fn counts_are_consistent_with_euler() {
         let s = Sheet::disc(10.5);
         let t = &s.topology;
-        let (v, e, f) = (s.beads() as i64, t.bonds.len() as i64, t.triangles.len() as i64);
+        let (v, e, f) = (
+            s.beads() as i64,
+            t.bonds.len() as i64,
+            t.triangles.len() as i64,
+        );
         // A disc-like patch: V − E + F = 1 (+ dangling rim bonds add no faces but keep χ = 1
         // only if they also add a vertex; here every bead lies on a triangle).
         assert_eq!(v - e + f, 1, "V = {v}, E = {e}, F = {f}");

@@ -59,7 +59,10 @@ impl Topology {
         for t in &triangles {
             for k in 0..3 {
                 let (p, q, o) = (t[k], t[(k + 1) % 3], t[(k + 2) % 3]);
-                edges.entry((p.min(q), p.max(q))).or_default().push((p, q, o));
+                edges
+                    .entry((p.min(q), p.max(q)))
+                    .or_default()
+                    .push((p, q, o));
             }
         }
         let mut raw_hinges = Vec::new();
@@ -84,7 +87,14 @@ impl Topology {
             adj.extend_from_slice(list);
             adj_start.push(adj.len() as u32);
         }
-        Topology { bonds, triangles, hinges, hinge_colors, adj_start, adj }
+        Topology {
+            bonds,
+            triangles,
+            hinges,
+            hinge_colors,
+            adj_start,
+            adj,
+        }
     }
 
     /// Bonded neighbours of bead i.

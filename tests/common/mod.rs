@@ -1,0 +1,22 @@
+//! Shared set-up of the integration tests.
+#![allow(dead_code)]
+
+use crumple::config::Config;
+use crumple::run::Simulation;
+
+/// A small config (R0 = 8, 265 beads) compressed to `d1`.
+pub fn small_config(d1: f64, extra: &str) -> Config {
+    let text = format!(
+        "[sheet]\nr0 = 8.0\n[material]\nk_bend = 1000.0\n[wall]\nspeed = 0.2\n[stop]\nd1 = {d1}\n{extra}"
+    );
+    Config::from_toml(&text).unwrap().resolve().unwrap()
+}
+
+/// Runs a simulation of `cfg` until its protocol finishes.
+pub fn crumpled(cfg: &Config) -> Simulation {
+    let mut sim = Simulation::new(cfg).unwrap();
+    while sim.pstate.phase != crumple::integrate::Phase::Finished {
+        sim.step().unwrap();
+    }
+    sim
+}

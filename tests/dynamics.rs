@@ -1,0 +1,107 @@
+//! Dynamics on small sheets: NVE energy conservation, Langevin equipartition, symmetries.
+
+mod common;
+use common::*;
+use crumple::energy::EnergyTerm;
+use crumple::Vec3;
+
+fn total_energy(sim: &crumple::run::Simulation) -> f64 {
+    sim.energies().potential() + sim.sys.kinetic_energy()
+}
+
+/// NVE (γ = 0, T = 0, wall fixed) from a crumpled state at D1 = 0.3: the relative drift of the
+/// total energy over 10⁴ steps at the default time step stays below 1e-4 (measured: see
+/// docs/validation.md).
+#[test]
+fn nve_conserves_energy_on_a_crumpled_sheet() {
+    let cfg = small_config(0.3, "");
+    let mut sim = crumpled(&cfg);
+    sim.protocol.speed = 0.0;
+    sim.integrator.gamma = 0.0;
+    sim.integrator.temperature = 0.0;
+    // Give it something to conserve: the crumpled state has little kinetic energy left.
+    let e0 = total_energy(&sim);
+    let scale = sim.energies().potential();
+    let mut worst: f64 = 0.0;
+    for k in 0..10_000 {
+        sim.step().unwrap();
+        if k % 100 == 99 {
+            worst = worst.max((total_energy(&sim) - e0).abs());
+        }
+    }
+    let drift = worst / scale;
+    eprintln!(
+        "NVE: E0 = {e0:.6}, potential {scale:.3}, max |ΔE|/E_pot over 1e4 steps = {drift:.3e}"
+    );
+    assert!(drift < 1e-4, "relative drift {drift:e}");
+}
+
+/// Langevin at T = 0.5 on a free sheet at the default time step: the kinetic energy of the
+/// half-step velocities averages (3/2) N T within its statistical error.
+#[test]
+fn langevin_equipartition() {
+    let t = 0.5;
+    let cfg = small_config(
+        0.3,
+        &format!("[dynamics]\ntemperature = {t}\ngamma = 2.0\nseed = 7\n"),
+    );
+    let mut sim = crumple::run::Simulation::new(&cfg).unwrap();
+    sim.protocol.speed = 0.0;
+    for _ in 0..5_000 {
+        sim.step().unwrap();
+    }
+    // Block averages of the kinetic temperature over 40 blocks.
+    let (blocks, per) = (40, 500);
+    let mut means = Vec::new();
+    for _ in 0..blocks {
+        let mut s = 0.0;
+        for _ in 0..per {
+            sim.step().unwrap();
+            s += sim.kinetic_temperature();
+        }
+        means.push(s / per as f64);
+    }
+    let m = means.iter().sum::<f64>() / blocks as f64;
+    let var = means.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (blocks - 1) as f64;
+    let err = (var / blocks as f64).sqrt();
+    eprintln!("equipartition: T_kin = {m:.5} ± {err:.5} (T = {t})");
+    assert!(
+        (m - t).abs() < 4.0 * err,
+        "T_kin = {m} ± {err}, expected {t}"
+    );
+    assert!(
+        err < 0.02 * t,
+        "statistical error too large to test anything: {err}"
+    );
+}
+
+/// Rigid rotations and translations leave every energy term unchanged.
+#[test]
+fn energies_are_invariant_under_rigid_motions() {
+    let cfg = small_config(0.25, "");
+    let sim = crumpled(&cfg);
+    let topo = &sim.sys.sheet.topology;
+    let x = &sim.sys.x;
+    let rot = glam::DQuat::from_axis_angle(Vec3::new(0.3, -0.5, 0.8).normalize(), 1.234);
+    let shift = Vec3::new(0.7, -1.1, 0.4);
+    let moved: Vec<Vec3> = x.iter().map(|p| rot * *p + shift).collect();
+    let mut model = sim.sys.model.clone();
+    for (k, term) in sim.sys.model.terms().into_iter().enumerate() {
+        if term.name() == "wall" {
+            // The wall is centred at the origin: only rotations about it are symmetries.
+            let rotated: Vec<Vec3> = x.iter().map(|p| rot * *p).collect();
+            let (a, b) = (term.energy(topo, x), term.energy(topo, &rotated));
+            assert!((a - b).abs() <= 1e-9 * a.abs().max(1.0), "wall: {a} vs {b}");
+            continue;
+        }
+        model.wca.nlist.build(topo, &moved);
+        let a = term.energy(topo, x);
+        let b = model.terms()[k].energy(topo, &moved);
+        assert!(a > 0.0, "{} has no energy in a crumpled state", term.name());
+        assert!(
+            (a - b).abs() <= 1e-9 * a.abs(),
+            "{}: {a} vs {b}",
+            term.name()
+        );
+    }
+}
