@@ -123,7 +123,7 @@ pub struct WallConfig {
     pub epsilon: Option<f64>,
     /// Initial radius (default: rim radius + wall cut-off + 0.5, no bead feels the wall).
     pub r_start: Option<f64>,
-    /// Shrinking speed dR/dt (default 0.05).
+    /// Shrinking speed dR/dt (default 0.1; slower, or holds, for quasi-static P–D data).
     pub speed: Option<f64>,
 }
 
@@ -452,7 +452,7 @@ impl Config {
             None => r_min_start + 0.5,
         };
         w.r_start = Some(r_start);
-        w.speed = Some(pos("wall.speed", w.speed.unwrap_or(0.05))?);
+        w.speed = Some(pos("wall.speed", w.speed.unwrap_or(0.1))?);
 
         // Dynamics.
         let d = &mut c.dynamics;
@@ -566,7 +566,11 @@ impl Config {
                     ))
                 }
                 (None, None) => {
-                    return Err(bad(&format!("hold[{k}]"), "{}", "give exactly one of r_wall, d1"))
+                    return Err(bad(
+                        &format!("hold[{k}]"),
+                        "{}",
+                        "give exactly one of r_wall, d1",
+                    ))
                 }
             };
             if r >= r_start {

@@ -98,14 +98,19 @@ fn main() -> ExitCode {
 /// Runs the command; returns what it prints on stdout (written by `main`, so that a closed pipe,
 /// as in `crumple info X | head -1`, is not an error).
 fn real_main(cli: Cli) -> Result<String> {
-    let mut text = String::new();
+    let mut pool = rayon::ThreadPoolBuilder::new();
     if let Some(n) = cli.threads {
         anyhow::ensure!(n >= 1, "--threads = 0: must be ≥ 1");
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build_global()?;
+        pool = pool.num_threads(n);
     }
-    match cli.command {
+    // Run the whole command on a pool thread, so that the many short parallel loops of a step
+    // start from a worker (no cross-thread injection and wake-up per loop).
+    pool.build()?.install(|| command(cli.command))
+}
+
+fn command(command: Command) -> Result<String> {
+    let mut text = String::new();
+    match command {
         Command::Run {
             config,
             out,

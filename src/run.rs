@@ -325,7 +325,6 @@ impl Simulation {
                 Phase::Hold => "hold",
                 Phase::Finished => "finished",
             },
-            nlist_builds: self.sys.model.wca.nlist.builds,
         }
     }
 

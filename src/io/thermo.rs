@@ -25,7 +25,6 @@ pub struct ThermoRow {
     /// Kinetic temperature from the half-step velocities of the last step.
     pub temperature: f64,
     pub phase: &'static str,
-    pub nlist_builds: u64,
 }
 
 /// One row of `holds.csv`: the relaxed state at the end of a hold.

@@ -1,0 +1,191 @@
+//! Bit-for-bit reproducibility of whole runs through the `crumple` binary: the same config on
+//! 1 and 2 threads, and a run killed (SIGKILL) several times and resumed, give identical
+//! thermo.csv, snapshots and final checkpoint.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Duration;
+
+const CONFIG: &str = "\
+[sheet]
+r0 = 8.0
+[material]
+k_bend = 1000.0
+plastic = true
+[dynamics]
+temperature = 0.2
+seed = 3
+[stop]
+d1 = 0.3
+[output]
+thermo_every = 250
+snapshot_every = 2000
+checkpoint_every = 1000
+checkpoint_keep = 2
+";
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_crumple"))
+}
+
+fn write_config(dir: &Path) -> PathBuf {
+    let p = dir.join("config.toml");
+    std::fs::write(&p, CONFIG).unwrap();
+    p
+}
+
+fn run(cfg: &Path, out: &Path, threads: usize) {
+    let st = bin()
+        .args(["--threads", &threads.to_string(), "run"])
+        .arg(cfg)
+        .arg("--out")
+        .arg(out)
+        .arg("--quiet")
+        .env("CRUMPLE_LOG", "warn")
+        .status()
+        .unwrap();
+    assert!(st.success(), "run failed");
+}
+
+/// Every output file of a run directory, by relative path (checkpoints: only the last one, since
+/// how many older ones survive depends on where a run was interrupted).
+fn outputs(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut v = Vec::new();
+    for name in ["thermo.csv", "holds.csv", "config.toml"] {
+        v.push((name.to_string(), std::fs::read(dir.join(name)).unwrap()));
+    }
+    let mut snaps: Vec<PathBuf> = std::fs::read_dir(dir.join("snapshots"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    snaps.sort();
+    for p in snaps {
+        v.push((
+            format!("snapshots/{}", p.file_name().unwrap().to_string_lossy()),
+            std::fs::read(&p).unwrap(),
+        ));
+    }
+    let last = crumple::run::list_checkpoints(dir)
+        .pop()
+        .expect("a checkpoint");
+    v.push(("last checkpoint".into(), std::fs::read(last).unwrap()));
+    v
+}
+
+fn assert_same(a: &Path, b: &Path) {
+    let (oa, ob) = (outputs(a), outputs(b));
+    let names = |o: &[(String, Vec<u8>)]| o.iter().map(|(n, _)| n.clone()).collect::<Vec<_>>();
+    assert_eq!(names(&oa), names(&ob));
+    for ((name, x), (_, y)) in oa.iter().zip(&ob) {
+        assert!(
+            x == y,
+            "{name} differs between {} and {}",
+            a.display(),
+            b.display()
+        );
+    }
+    assert!(oa.len() > 5, "too few outputs to compare");
+}
+
+#[test]
+fn one_and_two_threads_give_identical_files() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write_config(tmp.path());
+    run(&cfg, &tmp.path().join("t1"), 1);
+    run(&cfg, &tmp.path().join("t2"), 2);
+    assert_same(&tmp.path().join("t1"), &tmp.path().join("t2"));
+}
+
+#[test]
+fn killed_and_resumed_runs_match_the_uninterrupted_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write_config(tmp.path());
+    let whole = tmp.path().join("whole");
+    let t0 = std::time::Instant::now();
+    run(&cfg, &whole, 2);
+    let full = t0.elapsed();
+
+    let cut = tmp.path().join("cut");
+    // Kill at several fractions of the run's length; resume each time.
+    let mut kills = 0;
+    for (k, frac) in [0.15, 0.4, 0.7].into_iter().enumerate() {
+        let mut cmd = bin();
+        cmd.args(["--threads", "2", "run"])
+            .env("CRUMPLE_LOG", "warn");
+        if k == 0 {
+            cmd.arg(&cfg).arg("--out").arg(&cut).arg("--quiet");
+        } else {
+            cmd.arg("--resume").arg(&cut).arg("--quiet");
+        }
+        let mut child = cmd.spawn().unwrap();
+        std::thread::sleep(full.mul_f64(frac));
+        if child.try_wait().unwrap().is_none() {
+            child.kill().unwrap(); // SIGKILL
+            kills += 1;
+        }
+        child.wait().unwrap();
+    }
+    let st = bin()
+        .args(["--threads", "1", "run", "--resume"])
+        .arg(&cut)
+        .arg("--quiet")
+        .env("CRUMPLE_LOG", "warn")
+        .status()
+        .unwrap();
+    assert!(st.success());
+    assert!(
+        kills >= 1,
+        "no run was interrupted: the test did not test resuming"
+    );
+    assert_same(&whole, &cut);
+}
+
+#[test]
+fn a_new_run_refuses_to_overwrite_an_old_one() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write_config(tmp.path());
+    let out = tmp.path().join("r");
+    std::fs::create_dir_all(out.join("checkpoints")).unwrap();
+    let o = bin()
+        .arg("run")
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("already holds a run") && err.contains("--resume"),
+        "{err}"
+    );
+}
+
+#[test]
+fn resume_refuses_a_different_model() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write_config(tmp.path());
+    let out = tmp.path().join("r");
+    let mut child = bin()
+        .arg("run")
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&out)
+        .arg("--quiet")
+        .env("CRUMPLE_LOG", "warn")
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    let _ = child.kill();
+    child.wait().unwrap();
+    let text = std::fs::read_to_string(out.join("config.toml")).unwrap();
+    std::fs::write(
+        out.join("config.toml"),
+        text.replace("k_bend = 1000.0", "k_bend = 999.0"),
+    )
+    .unwrap();
+    let o = bin().arg("run").arg("--resume").arg(&out).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("config hash differs"), "{err}");
+}
