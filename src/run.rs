@@ -50,6 +50,7 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> RunError + '_ {
 }
 
 /// A simulation in memory: state, integrator, protocol.
+#[derive(Clone)]
 pub struct Simulation {
     pub cfg: Config,
     pub sys: System,

@@ -9,31 +9,51 @@ fn total_energy(sim: &crumple::run::Simulation) -> f64 {
     sim.energies().potential() + sim.sys.kinetic_energy()
 }
 
-/// NVE (γ = 0, T = 0, wall fixed) from a crumpled state at D1 = 0.3: the relative drift of the
-/// total energy over 10⁴ steps at the default time step stays below 1e-4 (measured: see
-/// docs/validation.md).
-#[test]
-fn nve_conserves_energy_on_a_crumpled_sheet() {
-    let cfg = small_config(0.3, "");
-    let mut sim = crumpled(&cfg);
+/// Drift and spread of the total energy, relative to the potential energy, over `steps` NVE
+/// steps at `dt_factor` times the default time step. Drift: mean of the last fifth minus mean of
+/// the second and third tenths (after velocity Verlet's O(dt²) offset has settled).
+fn nve_errors(sim: &crumple::run::Simulation, dt_factor: f64, steps: usize) -> (f64, f64, f64) {
+    let mut sim = sim.clone();
     sim.protocol.speed = 0.0;
     sim.integrator.gamma = 0.0;
     sim.integrator.temperature = 0.0;
-    // Give it something to conserve: the crumpled state has little kinetic energy left.
-    let e0 = total_energy(&sim);
+    sim.integrator.dt *= dt_factor;
     let scale = sim.energies().potential();
-    let mut worst: f64 = 0.0;
-    for k in 0..10_000 {
+    let every = steps / 1000;
+    let mut series = Vec::new();
+    for k in 0..steps {
         sim.step().unwrap();
-        if k % 100 == 99 {
-            worst = worst.max((total_energy(&sim) - e0).abs());
+        if k % every == every - 1 {
+            series.push(total_energy(&sim));
         }
     }
-    let drift = worst / scale;
-    eprintln!(
-        "NVE: E0 = {e0:.6}, potential {scale:.3}, max |ΔE|/E_pot over 1e4 steps = {drift:.3e}"
+    let tenth = series.len() / 10;
+    let mean = |s: &[f64]| s.iter().sum::<f64>() / s.len() as f64;
+    let drift = (mean(&series[8 * tenth..]) - mean(&series[tenth..3 * tenth])).abs() / scale;
+    let (lo, hi) = series
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), &e| (a.min(e), b.max(e)));
+    (drift, (hi - lo) / scale, sim.sys.kinetic_energy() / scale)
+}
+
+/// NVE (γ = 0, T = 0, wall fixed) from a crumpled state at D1 = 0.3: at the default time step the
+/// total energy drifts by less than 3e-5 of the potential energy over 10⁴ steps and fluctuates by
+/// less than 1.5e-4 of it (measured 1.3e-5 and 7.5e-5, docs/validation.md); the error is the
+/// integrator's: it shrinks with dt².
+#[test]
+fn nve_conserves_energy_on_a_crumpled_sheet() {
+    let cfg = small_config(0.3, "");
+    let sim = crumpled(&cfg);
+    let (drift, spread, ke) = nve_errors(&sim, 1.0, 10_000);
+    let (drift2, spread2, _) = nve_errors(&sim, 0.5, 20_000);
+    eprintln!("NVE over 1e4 steps at the default dt: drift {drift:.3e}, spread {spread:.3e}; at dt/2: drift {drift2:.3e}, spread {spread2:.3e} (relative to E_pot; E_kin/E_pot = {ke:.2e})");
+    assert!(ke > 1e-3, "nothing moves: the test would be vacuous");
+    assert!(drift < 3e-5, "relative drift {drift:e}");
+    assert!(spread < 1.5e-4, "relative spread {spread:e}");
+    assert!(
+        spread / spread2 > 2.5,
+        "error does not shrink like dt²: {spread} vs {spread2} at dt/2"
     );
-    assert!(drift < 1e-4, "relative drift {drift:e}");
 }
 
 /// Langevin at T = 0.5 on a free sheet at the default time step: the kinetic energy of the
