@@ -125,3 +125,44 @@ fn energies_are_invariant_under_rigid_motions() {
         );
     }
 }
+
+/// The total force of all four terms together (stretching, plastic bending with the rest angles
+/// a compression left behind, WCA contacts, the wall) equals −∇E_total by central differences.
+#[test]
+fn total_force_is_minus_gradient_on_a_crumpled_plastic_sheet() {
+    let cfg = small_config_with_material(0.3, "plastic = true\n");
+    let sim = crumpled(&cfg);
+    let topo = &sim.sys.sheet.topology;
+    assert!(
+        sim.sys.model.bending.theta_p.iter().any(|&t| t != 0.0),
+        "no hinge yielded"
+    );
+    let e = sim.energies();
+    assert!(
+        e.e_wca > 0.0 && e.e_wall > 0.0,
+        "no contacts to test: {e:?}"
+    );
+    let mut model = sim.sys.model.clone();
+    let x = sim.sys.x.clone();
+    let mut f = vec![Vec3::ZERO; x.len()];
+    model.forces(topo, &x, &mut f, false).unwrap();
+    let total = |m: &crumple::energy::Model, y: &[Vec3]| m.energies(topo, y).potential();
+    let eps = 1e-6;
+    let fmax = f.iter().map(|v| v.abs().max_element()).fold(0.0, f64::max);
+    let mut worst: f64 = 0.0;
+    let mut y = x.clone();
+    // Every 7th bead, all three coordinates (the list stays valid: displacements ≪ skin).
+    for i in (0..x.len()).step_by(7) {
+        for d in 0..3 {
+            let x0 = y[i][d];
+            y[i][d] = x0 + eps;
+            let ep = total(&model, &y);
+            y[i][d] = x0 - eps;
+            let em = total(&model, &y);
+            y[i][d] = x0;
+            worst = worst.max((-(ep - em) / (2.0 * eps) - f[i][d]).abs());
+        }
+    }
+    eprintln!("total force vs −∇E: worst |ΔF| = {worst:.3e}, max |F| = {fmax:.3e}");
+    assert!(worst < 1e-5 * fmax, "worst {worst} of {fmax}");
+}

@@ -4,11 +4,16 @@
 use crumple::config::Config;
 use crumple::run::Simulation;
 
-/// A small config (R0 = 8, 265 beads) compressed to `d1`.
+/// A small config (R0 = 8, 295 beads, k_B = 1000) compressed to `d1`; `extra` is appended
+/// (further tables).
 pub fn small_config(d1: f64, extra: &str) -> Config {
-    let text = format!(
-        "[sheet]\nr0 = 8.0\n[material]\nk_bend = 1000.0\n[wall]\nspeed = 0.2\n[stop]\nd1 = {d1}\n{extra}"
-    );
+    small_config_with_material(d1, &format!("[wall]\nspeed = 0.2\n{extra}"))
+}
+
+/// As [`small_config`], with `material` lines added to the `[material]` table.
+pub fn small_config_with_material(d1: f64, material: &str) -> Config {
+    let text =
+        format!("[sheet]\nr0 = 8.0\n[stop]\nd1 = {d1}\n[material]\nk_bend = 1000.0\n{material}");
     Config::from_toml(&text).unwrap().resolve().unwrap()
 }
 
