@@ -10,7 +10,9 @@ SEEDS30=${SEEDS30:-10}
 SEEDS60=${SEEDS60:-3}
 JOBS=${JOBS:-2}
 cargo build --release --quiet
-bin=$PWD/target/release/crumple
+# A private copy: rebuilding the project during the sweep must not change it.
+mkdir -p runs/robustness && cp target/release/crumple runs/robustness/crumple
+bin=$PWD/runs/robustness/crumple
 work=runs/robustness
 mkdir -p "$work"
 jobs=()

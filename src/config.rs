@@ -60,6 +60,8 @@ pub struct Config {
     #[serde(default)]
     pub wall: WallConfig,
     #[serde(default)]
+    pub triangle_barrier: TriangleBarrierConfig,
+    #[serde(default)]
     pub dynamics: DynamicsConfig,
     pub stop: StopConfig,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -129,6 +131,15 @@ pub struct WallConfig {
 
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
+pub struct TriangleBarrierConfig {
+    /// σ_t of the vertex–edge barrier (default 0.4; 0 switches it off, as in the plain model).
+    pub sigma: Option<f64>,
+    /// ε_t (default: a tenth of the self-avoidance ε).
+    pub epsilon: Option<f64>,
+}
+
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct DynamicsConfig {
     /// Time step (default: a quarter of the stability estimate, see `DEFAULT_DT_FRACTION`).
     pub dt: Option<f64>,
@@ -140,6 +151,10 @@ pub struct DynamicsConfig {
     pub perturbation: Option<f64>,
     /// RMS height of the initial smooth random waviness (default 0.05·r0).
     pub waviness: Option<f64>,
+    /// Initial cylindrical bend: the angle the diameter subtends, in degrees (default 0).
+    pub bend_deg: Option<f64>,
+    /// Largest displacement of a bead in one step (default 0.05; 0 switches the limit off).
+    pub max_step: Option<f64>,
 }
 
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -203,13 +218,22 @@ pub const SIGMA_MAX: f64 = 1.543_125_9;
 /// Time-step stability limit 2/√λ_max, λ_max the largest curvature per unit mass among the flat
 /// sheet's springs (6k, the triangular lattice's Gershgorin bound), its hinges (32κ̃: twelve
 /// hinges per bead, each with |∂θ/∂z|² ≈ 4/3, doubled for the bound), a bead pressed by six WCA
-/// neighbours (6·57ε/σ², 57ε/σ² being the WCA curvature at its minimum) and the wall (57ε_w/σ_w²).
-/// For the paper's model and default ε the springs dominate and this is 2/√(6k).
-pub fn stability_dt(m: &Moduli, eps: f64, sigma: f64, eps_w: f64, sigma_w: f64) -> f64 {
+/// neighbours (6·57ε/σ², 57ε/σ² being the WCA curvature at its minimum), the wall (57ε_w/σ_w²) and
+/// the triangle barrier (57ε_t/σ_t², when on). For the paper's model and default ε the springs
+/// dominate and this is 2/√(6k).
+pub fn stability_dt(
+    m: &Moduli,
+    eps: f64,
+    sigma: f64,
+    eps_w: f64,
+    sigma_w: f64,
+    barrier: Option<(f64, f64)>,
+) -> f64 {
     let lambda = (6.0 * m.k_lattice)
         .max(32.0 * m.kappa_lattice)
         .max(6.0 * 57.0 * eps / (sigma * sigma))
-        .max(57.0 * eps_w / (sigma_w * sigma_w));
+        .max(57.0 * eps_w / (sigma_w * sigma_w))
+        .max(barrier.map_or(0.0, |(e, s)| 57.0 * e / (s * s)));
     2.0 / lambda.sqrt()
 }
 
@@ -414,6 +438,20 @@ impl Config {
             ));
         }
         w.epsilon = Some(ew);
+        let tb = &mut c.triangle_barrier;
+        let st = tb.sigma.unwrap_or(0.4);
+        if !(st.is_finite() && (0.0..=0.7).contains(&st)) {
+            return Err(bad("triangle_barrier.sigma", st, "must lie in [0, 0.7] (0 switches the barrier off; its cut-off 2^(1/6)σ_t must stay below the flat triangle's height 0.866)"));
+        }
+        tb.sigma = Some(st);
+        let et = match tb.epsilon {
+            Some(e) => pos("triangle_barrier.epsilon", e)?,
+            None => 0.1 * eps,
+        };
+        if et > 1e12 {
+            return Err(bad("triangle_barrier.epsilon", et, "must be ≤ 1e12"));
+        }
+        tb.epsilon = Some(et);
         let perturbation = c.dynamics.perturbation.unwrap_or(0.05);
         if !(perturbation.is_finite() && (0.0..=0.5).contains(&perturbation)) {
             return Err(bad(
@@ -435,10 +473,20 @@ impl Config {
         let seed = c.dynamics.seed.unwrap_or(1);
         c.dynamics.seed = Some(seed);
         let flat = crate::sheet::disc_sites(r0 + h).0;
-        let rim = crate::system::perturbed_flat(&flat, perturbation, waviness, seed)
-            .iter()
-            .map(|p| p.length())
-            .fold(0.0, f64::max);
+        let bend = c.dynamics.bend_deg.unwrap_or(0.0);
+        if !(bend.is_finite() && (0.0..=180.0).contains(&bend)) {
+            return Err(bad(
+                "dynamics.bend_deg",
+                bend,
+                "must lie in [0, 180] degrees",
+            ));
+        }
+        c.dynamics.bend_deg = Some(bend);
+        let rim =
+            crate::system::initial_sheet(&flat, perturbation, waviness, bend.to_radians(), seed)
+                .iter()
+                .map(|p| p.length())
+                .fold(0.0, f64::max);
         let w = &mut c.wall;
         let wall_rc = 2f64.powf(1.0 / 6.0) * sw;
         let r_min_start = rim + wall_rc;
@@ -456,11 +504,12 @@ impl Config {
 
         // Dynamics.
         let d = &mut c.dynamics;
-        let dt_max = stability_dt(&moduli, eps, sigma, ew, sw);
+        let barrier = (st > 0.0).then_some((et, st));
+        let dt_max = stability_dt(&moduli, eps, sigma, ew, sw, barrier);
         let dt = match d.dt {
             Some(dt) => {
                 if !(dt >= 1e-4 * dt_max && dt <= dt_max) {
-                    return Err(bad("dynamics.dt", dt, format!("must lie in [{:.3e}, {dt_max:.5}]: dt_max = 2/√λ_max is the stability limit of the stiffest mode (springs 6k = {:.4}, bending 32κ̃ = {:.4}, WCA 6·57ε/σ² = {:.4}, wall 57ε_w/σ_w² = {:.4})", 1e-4 * dt_max, 6.0 * moduli.k_lattice, 32.0 * moduli.kappa_lattice, 6.0 * 57.0 * eps / (sigma * sigma), 57.0 * ew / (sw * sw))));
+                    return Err(bad("dynamics.dt", dt, format!("must lie in [{:.3e}, {dt_max:.5}]: dt_max = 2/√λ_max is the stability limit of the stiffest mode (springs 6k = {:.4}, bending 32κ̃ = {:.4}, WCA 6·57ε/σ² = {:.4}, wall 57ε_w/σ_w² = {:.4}, triangle barrier 57ε_t/σ_t² = {:.4})", 1e-4 * dt_max, 6.0 * moduli.k_lattice, 32.0 * moduli.kappa_lattice, 6.0 * 57.0 * eps / (sigma * sigma), 57.0 * ew / (sw * sw), barrier.map_or(0.0, |(e, s)| 57.0 * e / (s * s)))));
                 }
                 dt
             }
@@ -477,6 +526,15 @@ impl Config {
             d.temperature.unwrap_or(0.0),
         )?);
         d.gamma = Some(nonneg("dynamics.gamma", d.gamma.unwrap_or(1.0))?);
+        let ms = d.max_step.unwrap_or(0.05);
+        if !(ms.is_finite() && (0.0..=0.5).contains(&ms)) {
+            return Err(bad(
+                "dynamics.max_step",
+                ms,
+                "must lie in [0, 0.5] (bond lengths per step; 0 switches the limit off)",
+            ));
+        }
+        d.max_step = Some(ms);
 
         // Stop.
         let s = &c.stop;

@@ -3,13 +3,15 @@
 
 use crate::config::{d1_of, Config, ConfigError, Stop};
 use crate::energy::plasticity::PlasticLaw;
-use crate::energy::{Bending, Energies, Fault, Model, Stretching, Wall, Wca, WcaForm};
+use crate::energy::{
+    Bending, Energies, Fault, Model, Stretching, TriangleBarrier, Wall, Wca, WcaForm,
+};
 use crate::integrate::{Langevin, Phase, Protocol, ProtocolState, StepEvent};
 use crate::io::state::{Kind, SavedState, StateError};
 use crate::io::thermo::{truncate_after, HoldRow, Table, ThermoRow};
 use crate::rng::Noise;
 use crate::sheet::Sheet;
-use crate::system::{perturbed_flat, System};
+use crate::system::{initial_sheet, System};
 use crate::Vec3;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -59,6 +61,8 @@ pub struct Simulation {
     pub pstate: ProtocolState,
     window_sum: f64,
     window_n: u64,
+    /// Bead-steps slowed by the displacement limit since the last thermo row.
+    window_limited: u64,
     hash: [u8; 32],
 }
 
@@ -81,6 +85,16 @@ pub struct Info {
     pub stop_radius: Option<f64>,
     pub estimated_steps: Option<u64>,
     pub expected_memory_bytes: usize,
+}
+
+/// The triangle barrier's form of a resolved config (`None` when switched off).
+fn barrier_form(cfg: &Config) -> Option<WcaForm> {
+    let t = &cfg.triangle_barrier;
+    let sigma = t.sigma.unwrap();
+    (sigma > 0.0).then(|| WcaForm {
+        epsilon: t.epsilon.unwrap(),
+        sigma,
+    })
 }
 
 pub fn describe(cfg: &Config) -> Info {
@@ -117,6 +131,7 @@ pub fn describe(cfg: &Config) -> Info {
             cfg.self_avoidance.sigma.unwrap(),
             cfg.wall.epsilon.unwrap(),
             cfg.wall.sigma.unwrap(),
+            barrier_form(cfg).map(|f| (f.epsilon, f.sigma)),
         ),
         dt_max_flat_springs: moduli.dt_max(),
         epsilon: cfg.self_avoidance.epsilon.unwrap(),
@@ -158,6 +173,9 @@ impl Simulation {
                 sa.skin.unwrap(),
                 sa.overlap_limit.unwrap(),
             ),
+            barrier: TriangleBarrier {
+                form: barrier_form(&cfg),
+            },
             wall: Wall::new(
                 WcaForm {
                     epsilon: cfg.wall.epsilon.unwrap(),
@@ -167,10 +185,11 @@ impl Simulation {
             ),
         };
         let d = &cfg.dynamics;
-        let x = perturbed_flat(
+        let x = initial_sheet(
             &sheet.flat,
             d.perturbation.unwrap(),
             d.waviness.unwrap(),
+            d.bend_deg.unwrap().to_radians(),
             d.seed.unwrap(),
         );
         let n = x.len();
@@ -187,6 +206,10 @@ impl Simulation {
             d.gamma.unwrap(),
             d.temperature.unwrap(),
             Noise::new(d.seed.unwrap()),
+            match d.max_step.unwrap() {
+                0.0 => f64::INFINITY,
+                m => m,
+            },
         );
         let protocol = Protocol::from_config(&cfg);
         let pstate = protocol.initial(cfg.wall.r_start.unwrap());
@@ -199,6 +222,7 @@ impl Simulation {
             pstate,
             window_sum: 0.0,
             window_n: 0,
+            window_limited: 0,
             hash,
         };
         sim.sys.refresh_forces().map_err(|f| sim.diverged(f))?;
@@ -286,6 +310,7 @@ impl Simulation {
         let p = s.model.wall.last_pressure();
         self.window_sum += p;
         self.window_n += 1;
+        self.window_limited += self.integrator.limited;
         self.protocol.record_pressure(&mut self.pstate, p);
         Ok(ev)
     }
@@ -307,6 +332,7 @@ impl Simulation {
         };
         self.window_sum = 0.0;
         self.window_n = 0;
+        let limited = std::mem::take(&mut self.window_limited);
         ThermoRow {
             step: self.sys.step,
             time: self.time(),
@@ -318,9 +344,11 @@ impl Simulation {
             e_bend: e.e_bend,
             e_wca: e.e_wca,
             e_wall: e.e_wall,
+            e_barrier: e.e_barrier,
             e_kin: ke,
             e_total: e.potential() + ke,
             temperature: self.kinetic_temperature(),
+            limited,
             phase: match self.pstate.phase {
                 Phase::Compress => "compress",
                 Phase::Hold => "hold",
@@ -583,6 +611,7 @@ pub fn run(cfg: &Config, dir: &Path, resume: bool, opts: &RunOptions) -> Result<
                     e_bend: e.e_bend,
                     e_wca: e.e_wca,
                     e_wall: e.e_wall,
+                    e_barrier: e.e_barrier,
                 };
                 out.holds.write(&row).map_err(io_err(out.holds.path()))?;
             }

@@ -23,6 +23,10 @@ fn nve_errors(sim: &crumple::run::Simulation, dt_factor: f64, steps: usize) -> (
     let mut series = Vec::new();
     for k in 0..steps {
         sim.step().unwrap();
+        assert_eq!(
+            sim.integrator.limited, 0,
+            "the displacement limit acted during NVE"
+        );
         if k % every == every - 1 {
             series.push(total_energy(&sim));
         }
@@ -43,7 +47,17 @@ fn nve_errors(sim: &crumple::run::Simulation, dt_factor: f64, steps: usize) -> (
 #[test]
 fn nve_conserves_energy_on_a_crumpled_sheet() {
     let cfg = small_config(0.3, "");
-    let sim = crumpled(&cfg);
+    let mut sim = crumpled(&cfg);
+    // Let the compression's kinetic energy settle (wall fixed, damped), then thermalise at T = 1
+    // so that NVE has motion to integrate.
+    sim.protocol.speed = 0.0;
+    for _ in 0..5_000 {
+        sim.step().unwrap();
+    }
+    sim.integrator.temperature = 1.0;
+    for _ in 0..2_000 {
+        sim.step().unwrap();
+    }
     let (drift, spread, ke) = nve_errors(&sim, 1.0, 10_000);
     let (drift2, spread2, _) = nve_errors(&sim, 0.5, 20_000);
     eprintln!("NVE over 1e4 steps at the default dt: drift {drift:.3e}, spread {spread:.3e}; at dt/2: drift {drift2:.3e}, spread {spread2:.3e} (relative to E_pot; E_kin/E_pot = {ke:.2e})");
@@ -117,7 +131,12 @@ fn energies_are_invariant_under_rigid_motions() {
         model.wca.nlist.build(topo, &moved);
         let a = term.energy(topo, x);
         let b = model.terms()[k].energy(topo, &moved);
-        assert!(a > 0.0, "{} has no energy in a crumpled state", term.name());
+        // The triangle barrier is zero unless a triangle is squashed; every other term acts.
+        assert!(
+            a > 0.0 || term.name() == "triangle_barrier",
+            "{} has no energy in a crumpled state",
+            term.name()
+        );
         assert!(
             (a - b).abs() <= 1e-9 * a.abs(),
             "{}: {a} vs {b}",
@@ -164,5 +183,5 @@ fn total_force_is_minus_gradient_on_a_crumpled_plastic_sheet() {
         }
     }
     eprintln!("total force vs −∇E: worst |ΔF| = {worst:.3e}, max |F| = {fmax:.3e}");
-    assert!(worst < 1e-5 * fmax, "worst {worst} of {fmax}");
+    assert!(worst < 1e-7 * fmax, "worst {worst} of {fmax}");
 }

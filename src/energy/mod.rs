@@ -6,6 +6,7 @@
 //! | bending | `bending.rs` | κ̃(1 − cos(θ − θ_p)) per hinge (θ_p = 0 when elastic) |
 //! | self-avoidance | `wca.rs` | WCA between non-bonded beads |
 //! | wall | `wall.rs` | WCA in the gap R − |r| to the spherical wall |
+//! | triangle barrier | `triangle_barrier.rs` | WCA in each vertex's height over its opposite edge (zero unless a triangle is squashed) |
 //!
 //! Every term's loop is monomorphic over flat arrays; forces are accumulated per bead (gather) or
 //! per hinge colour (scatter without conflicts), in a fixed order, so results do not depend on
@@ -15,11 +16,13 @@ pub mod bending;
 pub mod dihedral;
 pub mod plasticity;
 pub mod stretching;
+pub mod triangle_barrier;
 pub mod wall;
 pub mod wca;
 
 pub use bending::Bending;
 pub use stretching::Stretching;
+pub use triangle_barrier::TriangleBarrier;
 pub use wall::Wall;
 pub use wca::{Wca, WcaForm};
 
@@ -45,11 +48,12 @@ pub struct Energies {
     pub e_bend: f64,
     pub e_wca: f64,
     pub e_wall: f64,
+    pub e_barrier: f64,
 }
 
 impl Energies {
     pub fn potential(&self) -> f64 {
-        self.e_stretch + self.e_bend + self.e_wca + self.e_wall
+        self.e_stretch + self.e_bend + self.e_wca + self.e_wall + self.e_barrier
     }
 }
 
@@ -88,18 +92,25 @@ impl std::fmt::Display for Fault {
     }
 }
 
-/// The whole model: the four terms with their parameters and state.
+/// The whole model: the terms with their parameters and state.
 #[derive(Debug, Clone)]
 pub struct Model {
     pub stretching: Stretching,
     pub bending: Bending,
     pub wca: Wca,
     pub wall: Wall,
+    pub barrier: TriangleBarrier,
 }
 
 impl Model {
-    pub fn terms(&self) -> [&dyn EnergyTerm; 4] {
-        [&self.stretching, &self.bending, &self.wca, &self.wall]
+    pub fn terms(&self) -> [&dyn EnergyTerm; 5] {
+        [
+            &self.stretching,
+            &self.bending,
+            &self.wca,
+            &self.wall,
+            &self.barrier,
+        ]
     }
 
     pub fn energies(&self, topo: &Topology, x: &[Vec3]) -> Energies {
@@ -108,6 +119,7 @@ impl Model {
             e_bend: self.bending.energy(topo, x),
             e_wca: self.wca.energy(topo, x),
             e_wall: self.wall.energy(topo, x),
+            e_barrier: self.barrier.energy(topo, x),
         }
     }
 
@@ -128,6 +140,7 @@ impl Model {
             .add_forces_checked(topo, x, f, plastic_update)?;
         self.wca.add_forces_checked(topo, x, f)?;
         self.wall.add_forces_checked(x, f)?;
+        self.barrier.add_forces(topo, x, f);
         Ok(())
     }
 }

@@ -17,6 +17,14 @@
 //! Mol. Phys. 118, e1662506, 2020) has the exact kinetic temperature for harmonic modes at any dt:
 //! crumple reports the temperature from u and the kinetic energy (for energy balances) from v.
 //!
+//! **Displacement limit.** A bead may move at most `max_step` per step (default 0.05, a twentieth
+//! of a bond); a faster one is slowed to that (its velocity scaled with its displacement), as in
+//! LAMMPS' `fix nve/limit`. In ordinary crumpling beads move ~10⁻³ per step and the limit never
+//! acts; it acts in violent snap-throughs (a thick sheet held in an axisymmetric cup by the wall
+//! releases ~10² energy units per bead at once), where it removes kinetic energy instead of
+//! letting stiff contacts blow the integration up. Every step reports how many beads it slowed
+//! (`thermo.csv` column `limited`), so no run is silently altered.
+//!
 //! The noise is drawn per bead per step from the counter-based generator keyed by
 //! (seed, step, bead) and is uniform with the right variance, √12·U(−1/2, 1/2), as in LAMMPS'
 //! `fix langevin`: the second moments, which set temperatures, are those of Gaussian noise.
@@ -32,19 +40,25 @@ pub struct Langevin {
     pub gamma: f64,
     pub temperature: f64,
     pub noise: Noise,
+    /// Largest displacement of a bead in one step (`f64::INFINITY`: no limit).
+    pub max_step: f64,
     /// ½Σu² of the last step (half-step 2GJ velocities).
     pub half_step_kinetic: f64,
-    partial: Vec<f64>,
+    /// Beads slowed by the displacement limit in the last step.
+    pub limited: u64,
+    partial: Vec<(f64, u64)>,
 }
 
 impl Langevin {
-    pub fn new(dt: f64, gamma: f64, temperature: f64, noise: Noise) -> Self {
+    pub fn new(dt: f64, gamma: f64, temperature: f64, noise: Noise, max_step: f64) -> Self {
         Langevin {
             dt,
             gamma,
             temperature,
             noise,
+            max_step,
             half_step_kinetic: 0.0,
+            limited: 0,
             partial: Vec::new(),
         }
     }
@@ -64,7 +78,9 @@ impl Langevin {
         let noise = self.noise;
         // |Δx|² / (b dt²) = |u|².
         let u_scale = 1.0 / (b * dt * dt);
-        self.partial.resize(x.len().div_ceil(CHUNK), 0.0);
+        let max2 = self.max_step * self.max_step;
+        let max_step = self.max_step;
+        self.partial.resize(x.len().div_ceil(CHUNK), (0.0, 0));
         x.par_chunks_mut(CHUNK)
             .zip(v.par_chunks_mut(CHUNK))
             .zip(f.par_chunks(CHUNK))
@@ -73,6 +89,7 @@ impl Langevin {
             .for_each(|(c, (((xc, vc), fc), part))| {
                 let mut g = thermal.then(|| noise.at(step + 1, c * CHUNK));
                 let mut u2 = 0.0;
+                let mut limited = 0;
                 for ((xi, vi), fi) in xc.iter_mut().zip(vc.iter_mut()).zip(fc) {
                     let beta = match g.as_mut() {
                         Some(g) => {
@@ -81,14 +98,22 @@ impl Langevin {
                         }
                         None => Vec3::ZERO,
                     };
-                    let dx = (*vi * dt + *fi * (0.5 * dt * dt) + beta * (0.5 * dt)) * b;
+                    let mut dx = (*vi * dt + *fi * (0.5 * dt * dt) + beta * (0.5 * dt)) * b;
+                    *vi = *vi * a + *fi * (0.5 * dt * a) + beta * b;
+                    let d2 = dx.length_squared();
+                    if d2 > max2 {
+                        let s = max_step / d2.sqrt();
+                        dx *= s;
+                        *vi *= s;
+                        limited += 1;
+                    }
                     *xi += dx;
                     u2 += dx.length_squared();
-                    *vi = *vi * a + *fi * (0.5 * dt * a) + beta * b;
                 }
-                *part = u2 * u_scale;
+                *part = (u2 * u_scale, limited);
             });
-        self.half_step_kinetic = 0.5 * self.partial.iter().sum::<f64>();
+        self.half_step_kinetic = 0.5 * self.partial.iter().map(|p| p.0).sum::<f64>();
+        self.limited = self.partial.iter().map(|p| p.1).sum();
     }
 
     /// The closing velocity update with the forces of the new positions.

@@ -19,11 +19,15 @@ pub struct ThermoRow {
     pub e_bend: f64,
     pub e_wca: f64,
     pub e_wall: f64,
+    /// Energy of the triangle barrier (zero unless a triangle is squashed).
+    pub e_barrier: f64,
     /// Kinetic energy of the on-site velocities (conserved with the potential in NVE).
     pub e_kin: f64,
     pub e_total: f64,
     /// Kinetic temperature from the half-step velocities of the last step.
     pub temperature: f64,
+    /// Bead-steps slowed by the displacement limit since the previous row (0 in ordinary runs).
+    pub limited: u64,
     pub phase: &'static str,
 }
 
@@ -42,6 +46,7 @@ pub struct HoldRow {
     pub e_bend: f64,
     pub e_wca: f64,
     pub e_wall: f64,
+    pub e_barrier: f64,
 }
 
 /// An append-only CSV table.

@@ -16,8 +16,10 @@ pub type Hinge = [u32; 4];
 pub struct Topology {
     /// Nearest-neighbour pairs (i < j).
     pub bonds: Vec<[u32; 2]>,
-    /// Counter-clockwise triangles of the flat sheet.
+    /// Counter-clockwise triangles of the flat sheet, grouped by colour.
     pub triangles: Vec<[u32; 3]>,
+    /// Index ranges into `triangles`, one per colour; no bead appears twice within a range.
+    pub triangle_colors: Vec<Range<usize>>,
     /// Hinges, grouped by colour (see [`Topology::hinge_colors`]).
     pub hinges: Vec<Hinge>,
     /// Index ranges into `hinges`, one per colour; no bead appears twice within a range.
@@ -72,6 +74,7 @@ impl Topology {
             }
         }
         let (hinges, hinge_colors) = color(raw_hinges, ij.len());
+        let (triangles, triangle_colors) = color(triangles, ij.len());
 
         let n = ij.len();
         let mut nb: Vec<Vec<u32>> = vec![Vec::new(); n];
@@ -90,6 +93,7 @@ impl Topology {
         Topology {
             bonds,
             triangles,
+            triangle_colors,
             hinges,
             hinge_colors,
             adj_start,
@@ -110,15 +114,15 @@ impl Topology {
     }
 }
 
-/// Greedy colouring of hinges so that no two hinges of one colour share a bead; returns the
-/// hinges reordered by colour and the colour ranges.
-fn color(hinges: Vec<Hinge>, beads: usize) -> (Vec<Hinge>, Vec<Range<usize>>) {
+/// Greedy colouring of bead tuples (hinges, triangles) so that no two tuples of one colour share
+/// a bead; returns the tuples reordered by colour and the colour ranges.
+fn color<const K: usize>(items: Vec<[u32; K]>, beads: usize) -> (Vec<[u32; K]>, Vec<Range<usize>>) {
     let mut used = vec![0u128; beads];
-    let mut by_color: Vec<Vec<Hinge>> = Vec::new();
-    for h in hinges {
+    let mut by_color: Vec<Vec<[u32; K]>> = Vec::new();
+    for h in items {
         let mask = h.iter().fold(0u128, |m, &b| m | used[b as usize]);
         let c = (!mask).trailing_zeros() as usize;
-        assert!(c < 128, "hinge colouring needs more than 128 colours");
+        assert!(c < 128, "colouring needs more than 128 colours");
         for &b in &h {
             used[b as usize] |= 1 << c;
         }
@@ -141,21 +145,26 @@ fn color(hinges: Vec<Hinge>, beads: usize) -> (Vec<Hinge>, Vec<Range<usize>>) {
 mod tests {
     use crate::sheet::Sheet;
 
-    #[test]
-    fn hinge_colours_are_conflict_free_and_cover_all() {
-        let s = Sheet::disc(8.5);
-        let t = &s.topology;
+    fn conflict_free<const K: usize>(items: &[[u32; K]], colors: &[std::ops::Range<usize>]) {
         let mut total = 0;
-        for r in &t.hinge_colors {
+        for r in colors {
             let mut seen = std::collections::HashSet::new();
-            for h in &t.hinges[r.clone()] {
+            for h in &items[r.clone()] {
                 for &b in h {
                     assert!(seen.insert(b), "bead {b} twice in one colour");
                 }
             }
             total += r.len();
         }
-        assert_eq!(total, t.hinges.len());
+        assert_eq!(total, items.len());
+    }
+
+    #[test]
+    fn colours_are_conflict_free_and_cover_all() {
+        let s = Sheet::disc(8.5);
+        let t = &s.topology;
+        conflict_free(&t.hinges, &t.hinge_colors);
+        conflict_free(&t.triangles, &t.triangle_colors);
     }
 
     #[test]

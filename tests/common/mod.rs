@@ -7,7 +7,7 @@ use crumple::run::Simulation;
 /// A small config (R0 = 8, 295 beads, k_B = 1000) compressed to `d1`; `extra` is appended
 /// (further tables).
 pub fn small_config(d1: f64, extra: &str) -> Config {
-    small_config_with_material(d1, &format!("[wall]\nspeed = 0.2\n{extra}"))
+    small_config_with_material(d1, extra)
 }
 
 /// As [`small_config`], with `material` lines added to the `[material]` table.
