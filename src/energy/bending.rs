@@ -194,9 +194,7 @@ mod tests {
             let s = Sheet::disc(2.5);
             let x = crate::system::jiggled(&s.flat, amp, seed);
             let t = Bending::new(11.0, None, s.topology.hinges.len());
-            prop_assert!(fd_error(&t, &s.topology, &x, 1e-6) < 1e-6);
-            let (sum, tot) = bead_energies_sum(&t, &s.topology, &x);
-            prop_assert!((sum - tot).abs() <= 1e-12 * tot.abs().max(1.0));
+            prop_assert_eq!(check_term(&t, &s.topology, &x, 1e-6), Ok(()));
         }
 
         #[test]
@@ -210,7 +208,7 @@ mod tests {
             t.add_forces_checked(&s.topology, &x, &mut f, true).unwrap();
             prop_assert!(t.theta_p.iter().any(|&p| p != 0.0));
             let y = crate::system::jiggled(&x, 0.05, seed + 1);
-            prop_assert!(fd_error(&t, &s.topology, &y, 1e-6) < 1e-6);
+            prop_assert_eq!(check_term(&t, &s.topology, &y, 1e-6), Ok(()));
         }
     }
 

@@ -173,10 +173,30 @@ pub(crate) mod testing {
         worst / fmax.max(1e-300)
     }
 
-    /// Per-bead energies sum to the total.
-    pub fn bead_energies_sum(term: &dyn EnergyTerm, topo: &Topology, x: &[Vec3]) -> (f64, f64) {
+    /// The checks every term passes at x: forces are −∇E to 1e-6 of the largest force (central
+    /// differences of step `eps`), and the per-bead energies sum to the total.
+    pub fn check_term(
+        term: &dyn EnergyTerm,
+        topo: &Topology,
+        x: &[Vec3],
+        eps: f64,
+    ) -> Result<(), String> {
+        let err = fd_error(term, topo, x, eps);
+        if err >= 1e-6 {
+            return Err(format!(
+                "{}: force − (−∇E) = {err:e} of the largest force",
+                term.name()
+            ));
+        }
         let mut e = vec![0.0; x.len()];
         term.add_bead_energies(topo, x, &mut e);
-        (e.iter().sum(), term.energy(topo, x))
+        let (sum, tot) = (e.iter().sum::<f64>(), term.energy(topo, x));
+        if (sum - tot).abs() > 1e-12 * tot.abs().max(1.0) {
+            return Err(format!(
+                "{}: per-bead energies sum to {sum}, total {tot}",
+                term.name()
+            ));
+        }
+        Ok(())
     }
 }

@@ -72,9 +72,7 @@ mod tests {
             let s = Sheet::disc(2.5);
             let x = crate::system::jiggled(&s.flat, amp, seed);
             let t = Stretching { k: 37.0 };
-            prop_assert!(fd_error(&t, &s.topology, &x, 1e-6) < 1e-6);
-            let (sum, tot) = bead_energies_sum(&t, &s.topology, &x);
-            prop_assert!((sum - tot).abs() <= 1e-12 * tot.abs().max(1.0));
+            prop_assert_eq!(check_term(&t, &s.topology, &x, 1e-6), Ok(()));
         }
     }
 

@@ -175,9 +175,7 @@ mod tests {
             let x = crate::system::jiggled(&s.flat, 0.3, seed);
             let b = barrier();
             prop_assume!(b.energy(&s.topology, &x) > 0.0);
-            prop_assert!(fd_error(&b, &s.topology, &x, 1e-7) < 1e-6);
-            let (sum, tot) = bead_energies_sum(&b, &s.topology, &x);
-            prop_assert!((sum - tot).abs() <= 1e-12 * tot.abs().max(1.0));
+            prop_assert_eq!(check_term(&b, &s.topology, &x, 1e-7), Ok(()));
         }
     }
 }

@@ -138,7 +138,7 @@ mod tests {
         fn forces_are_minus_gradient(seed in 0u64..1000) {
             let (s, x, wall) = pressed(seed);
             prop_assert!(wall.energy(&s.topology, &x) > 0.0);
-            prop_assert!(fd_error(&wall, &s.topology, &x, 1e-7) < 1e-6);
+            prop_assert_eq!(check_term(&wall, &s.topology, &x, 1e-7), Ok(()));
         }
 
         /// P = −∂E_wall/∂V on a frozen configuration.

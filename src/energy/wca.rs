@@ -171,9 +171,7 @@ mod tests {
             let mut t = Wca::new(WcaForm { epsilon: 1.5, sigma: 0.9 }, 0.4, 0.0);
             t.nlist.build(&s.topology, &x);
             prop_assert!(t.energy(&s.topology, &x) > 0.0);
-            prop_assert!(fd_error(&t, &s.topology, &x, 1e-7) < 1e-6);
-            let (sum, tot) = bead_energies_sum(&t, &s.topology, &x);
-            prop_assert!((sum - tot).abs() <= 1e-12 * tot.abs().max(1.0));
+            prop_assert_eq!(check_term(&t, &s.topology, &x, 1e-7), Ok(()));
         }
     }
 
