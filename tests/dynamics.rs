@@ -2,7 +2,6 @@
 
 mod common;
 use common::*;
-use crumple::energy::EnergyTerm;
 use crumple::Vec3;
 
 fn total_energy(sim: &crumple::run::Simulation) -> f64 {

@@ -100,7 +100,7 @@ mod tests {
             hardening: 0.5,
         };
         let mut st = law.initial();
-        let mut drive = |t: f64, st: &mut PlasticState| {
+        let drive = |t: f64, st: &mut PlasticState| {
             law.return_map(t, &mut st.theta_p, &mut st.yield_now);
             t - st.theta_p
         };
