@@ -537,12 +537,12 @@ pub fn run(cfg: &Config, dir: &Path, resume: bool, opts: &RunOptions) -> Result<
         checkpoint(&sim, &mut out, keep)?;
     }
     let r_start = sim.cfg.wall.r_start.unwrap();
+    info!(beads = sim.sys.beads(), step = sim.sys.step, "running");
     let bar = progress_bar(
         opts.progress,
         sim.protocol.estimated_steps(r_start),
         sim.sys.step,
     );
-    info!(beads = sim.sys.beads(), step = sim.sys.step, "running");
     let t0 = Instant::now();
     let first_step = sim.sys.step;
     let mut last_ckpt = list_checkpoints(dir).last().cloned();
