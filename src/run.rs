@@ -588,15 +588,17 @@ pub fn run(cfg: &Config, dir: &Path, resume: bool, opts: &RunOptions) -> Result<
         let step = sim.sys.step;
         match ev {
             StepEvent::HoldStarted(k) => {
-                info!(stage = k, r_wall = sim.pstate.radius, step, "hold started")
+                bar.suspend(|| info!(stage = k, r_wall = sim.pstate.radius, step, "hold started"))
             }
             StepEvent::HoldEnded(h) => {
-                info!(
-                    stage = h.stage,
-                    pressure = h.pressure,
-                    steps = h.steps,
-                    "hold ended"
-                );
+                bar.suspend(|| {
+                    info!(
+                        stage = h.stage,
+                        pressure = h.pressure,
+                        steps = h.steps,
+                        "hold ended"
+                    )
+                });
                 let e = sim.energies();
                 let row = HoldRow {
                     stage: h.stage,
