@@ -81,3 +81,42 @@ fn stop_at_p_star_and_at_radius() {
     let r = column(&text, "r_wall");
     assert_eq!(*r.last().unwrap(), 6.5);
 }
+
+/// A run that diverges (here: the plain model's soft wall, pushed fast) stops with exit code 2,
+/// says what happened at which step and what to change, keeps its last good checkpoint (which
+/// resumes) and writes the failed state.
+#[test]
+fn a_diverging_run_stops_cleanly_and_keeps_its_checkpoint() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = tmp.path().join("c.toml");
+    std::fs::write(
+        &cfg,
+        "[sheet]\nr0 = 6.0\n[material]\nk_bend = 1000.0\n[self_avoidance]\nepsilon = 1.0\n\
+         [wall]\nepsilon = 1.0\nsigma = 0.9\nspeed = 0.5\n[triangle_barrier]\nsigma = 0.0\n\
+         [dynamics]\ndt = 0.0076\nmax_step = 0.0\n[stop]\nd1 = 0.5\n\
+         [output]\ncheckpoint_every = 500\nthermo_every = 100\n",
+    )
+    .unwrap();
+    let out = tmp.path().join("run");
+    let o = Command::new(env!("CARGO_BIN_EXE_crumple"))
+        .arg("run")
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&out)
+        .arg("--quiet")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("the run stopped at step"), "{err}");
+    assert!(
+        err.contains("Lower wall.speed") || err.contains("Lower dynamics.dt"),
+        "{err}"
+    );
+    assert!(err.contains("last good checkpoint"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(out.join("failed.state").exists());
+    let ckpts = crumple::run::list_checkpoints(&out);
+    let last = ckpts.last().expect("a checkpoint");
+    crumple::io::state::SavedState::read(last).expect("the kept checkpoint is readable");
+}
