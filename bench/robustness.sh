@@ -3,6 +3,8 @@
 # D1 = 0.5, for R0 = 30 (SEEDS30 seeds) and R0 = 60 (SEEDS60 seeds), elastic and plastic,
 # k_B = 100 and 1000. Two runs at a time, one thread each. Writes a CSV row per run.
 #   bench/robustness.sh [OUT.csv]      (default docs/robustness_runs.csv)
+# A subset: R0S="60" KBS="1000" PLASTICS="true" SEEDS60=3 SEED_FIRST=1 APPEND=1 bench/robustness.sh
+# (APPEND=1 adds rows to an existing table instead of starting it anew).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-docs/robustness_runs.csv}
@@ -16,9 +18,9 @@ bin=$PWD/runs/robustness/crumple
 work=runs/robustness
 mkdir -p "$work"
 jobs=()
-for r0 in 30 60; do
+for r0 in ${R0S:-30 60}; do
   n=$([ $r0 = 30 ] && echo $SEEDS30 || echo $SEEDS60)
-  for kb in 100 1000; do for plastic in false true; do for seed in $(seq 1 "$n"); do
+  for kb in ${KBS:-100 1000}; do for plastic in ${PLASTICS:-false true}; do for seed in $(seq "${SEED_FIRST:-1}" "$n"); do
     jobs+=("$r0 $kb $plastic $seed")
   done; done; done
 done
@@ -37,7 +39,9 @@ one() {
   echo "$r0,$kb,$plastic,$seed,$status,$d1,$step,$secs,$why"
 }
 export -f one; export bin work
-echo "r0,k_bend,plastic,seed,status,final_d1,steps,seconds,error" > "$out"
+if [ "${APPEND:-0}" != 1 ] || [ ! -s "$out" ]; then
+  echo "r0,k_bend,plastic,seed,status,final_d1,steps,seconds,error" > "$out"
+fi
 printf '%s\n' "${jobs[@]}" | xargs -P "$JOBS" -I{} bash -c 'one "{}"' >> "$out"
 awk -F, 'NR>1 {t[$1" kB="$2" plastic="$3]++; if ($5=="reached") r[$1" kB="$2" plastic="$3]++}
   END {for (k in t) printf "R0=%s: %d/%d reached D1 = 0.5\n", k, r[k], t[k]}' "$out" | sort
