@@ -295,7 +295,14 @@ impl Simulation {
 
     /// One integration step.
     pub fn step(&mut self) -> Result<StepEvent, Fault> {
-        let ke = if self.pstate.phase == Phase::Hold {
+        // Only a hold that may end on a kinetic-energy tolerance needs E_kin every step.
+        let needs_ke = self.pstate.phase == Phase::Hold
+            && self
+                .protocol
+                .holds
+                .get(self.pstate.stage)
+                .is_some_and(|h| h.ke_tol.is_some());
+        let ke = if needs_ke {
             self.sys.kinetic_energy() / self.sys.beads() as f64
         } else {
             0.0
