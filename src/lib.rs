@@ -20,6 +20,7 @@
 //! simulation; [`config`] parses and validates input.
 
 pub mod analysis;
+pub mod bench;
 pub mod config;
 pub mod energy;
 pub mod evaluate;

@@ -3,7 +3,7 @@
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use crumple::config::Config;
-use crumple::evaluate::{evaluate, load_state, simulation_at};
+use crumple::evaluate::{evaluate, load_state};
 use crumple::io::lammps::{Export, Finish};
 use crumple::run::{describe, find_state, run, RunOptions, Simulation};
 use std::fmt::Write as _;
@@ -92,20 +92,47 @@ enum Command {
         #[command(subcommand)]
         target: ExportTarget,
     },
-    /// Time the first steps of a config (no output): bead-steps per second and peak memory.
+    /// Time steps of named standard states (--state) or of a config: bead-steps per second,
+    /// time per phase (with output at the run's intervals unless --no-output), peak memory.
     Bench {
-        config: PathBuf,
-        #[arg(long, default_value_t = 2000)]
+        /// A config to time (its initial sheet, or a state of --from); or use --state.
+        #[arg(required_unless_present_any = ["state", "list"], conflicts_with_all = ["state", "list"])]
+        config: Option<PathBuf>,
+        /// Standard states or groups, comma-separated or repeated (see --list): flat-r30,
+        /// flat-r60, flat-r130, flat-r260, crumpled-d0.1, crumpled-d0.3; size-series, standard,
+        /// all. Each runs in its own child process (its peak RSS its own).
+        #[arg(long, value_name = "NAME", value_delimiter = ',', num_args = 1..)]
+        state: Vec<String>,
+        /// List the standard states, groups and the cache directory.
+        #[arg(long)]
+        list: bool,
+        #[arg(long, default_value_t = crumple::bench::DEFAULT_STEPS)]
         steps: u64,
+        /// One JSON object per benchmark, one per line.
         #[arg(long)]
         json: bool,
+        /// No thermo rows, snapshots or checkpoints (by default they are written at the run's
+        /// intervals into a temporary directory and timed as the `output` phase).
+        #[arg(long)]
+        no_output: bool,
         /// Start from a state of this run directory (with the config's model) instead of the
         /// config's initial sheet.
-        #[arg(long, value_name = "RUN_DIR")]
+        #[arg(long, value_name = "RUN_DIR", conflicts_with = "state")]
         from: Option<PathBuf>,
         /// The step of the snapshot or checkpoint in --from (default: the latest).
         #[arg(long, requires = "from")]
         step: Option<u64>,
+        /// Run each state at each of these thread counts (default: --threads; 1,2 with --plot).
+        #[arg(long, value_name = "T,...", value_delimiter = ',', requires = "state")]
+        thread_counts: Vec<usize>,
+        /// Write the scaling figure (time per bead-step against N, ±20% bands) to this PNG, with
+        /// an SVG and a CSV of the data beside it.
+        #[arg(long, value_name = "PNG", requires = "state")]
+        plot: Option<PathBuf>,
+        /// Measure in this process instead of a child process per state (peak RSS reset through
+        /// /proc/self/clear_refs where the kernel allows).
+        #[arg(long)]
+        in_process: bool,
     },
 }
 
@@ -164,13 +191,6 @@ fn write_forces(path: &Path, f: &[crumple::Vec3]) -> Result<()> {
     let bytes = w.into_inner().map_err(|e| anyhow::anyhow!("{e}"))?;
     crumple::io::write_atomic(path, &bytes)
         .with_context(|| format!("cannot write {}", path.display()))
-}
-
-fn peak_rss_bytes() -> Option<u64> {
-    let s = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
-    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb * 1024)
 }
 
 fn main() -> ExitCode {
@@ -639,77 +659,67 @@ fn command(command: Command) -> Result<String> {
         }
         Command::Bench {
             config,
+            state,
+            list,
             steps,
             json,
+            no_output,
             from,
             step,
+            mut thread_counts,
+            plot,
+            in_process,
         } => {
-            let cfg = read_config(&config)?;
-            let (mut sim, state_name) = match &from {
-                Some(dir) => {
-                    let path = find_state(dir, step)?;
-                    let s = load_state(&path, None)?;
-                    (
-                        simulation_at(&cfg, &s, None, &path)?,
-                        path.display().to_string(),
-                    )
-                }
-                None => (Simulation::new(&cfg)?, config.display().to_string()),
-            };
-            sim.sys.model.times = Default::default();
-            let t0 = std::time::Instant::now();
-            for _ in 0..steps {
-                sim.step().map_err(|f| sim.diverged(f))?;
+            use crumple::bench;
+            if list {
+                return Ok(bench::list());
             }
-            let secs = t0.elapsed().as_secs_f64();
-            let n = sim.sys.beads();
-            let rate = n as f64 * steps as f64 / secs;
-            let threads = rayon::current_num_threads();
-            let rss = peak_rss_bytes();
-            if json {
-                let _ = writeln!(
-                    text,
-                    "{}",
-                    serde_json::json!({
-                        "state": state_name, "beads": n, "threads": threads,
-                        "steps": steps, "seconds": secs, "bead_steps_per_s": rate,
-                        "s_per_bead_step": 1.0 / rate, "peak_rss_bytes": rss,
-                        "nlist_builds": sim.sys.model.wca.nlist.builds,
-                        "phase_seconds": sim.sys.model.times,
-                    })
-                );
-            } else {
-                let _ = writeln!(
-                    text,
-                    "state {state_name}  beads {n}  threads {threads}  steps {steps}"
-                );
-                let _ = writeln!(text, "{rate:.4e} bead-steps/s ({:.3e} s per bead-step), {secs:.2} s, {} neighbour builds", 1.0 / rate, sim.sys.model.wca.nlist.builds);
-                let t = sim.sys.model.times;
-                let per = |x: f64| x / (n as f64 * steps as f64);
-                let _ = writeln!(text, "phase        s/bead-step   share");
-                for (name, x) in [
-                    ("neighbour", t.neighbor),
-                    ("bonded", t.bonded),
-                    ("wca", t.wca),
-                    ("wall", t.wall),
-                    ("integrate", t.integrate),
-                ] {
-                    let _ = writeln!(
-                        text,
-                        "{name:<12} {:.3e}   {:5.1}%",
-                        per(x),
-                        100.0 * x / secs
-                    );
+            let opts = bench::BenchOptions {
+                steps,
+                output: !no_output,
+            };
+            let results = match config {
+                Some(config) => {
+                    let cfg = read_config(&config)?;
+                    let from = match &from {
+                        Some(dir) => Some(find_state(dir, step)?),
+                        None => None,
+                    };
+                    let label = config.display().to_string();
+                    vec![bench::bench_config_here(
+                        &cfg,
+                        &label,
+                        from.as_deref(),
+                        &opts,
+                    )?]
                 }
-                let _ = writeln!(
-                    text,
-                    "peak RSS {}",
-                    rss.map_or("unknown".into(), |b| format!(
-                        "{:.1} MiB ({:.0} bytes/bead)",
-                        b as f64 / 1048576.0,
-                        b as f64 / n as f64
-                    ))
-                );
+                None => {
+                    if plot.is_some() && thread_counts.is_empty() && !in_process {
+                        thread_counts = vec![1, 2];
+                    }
+                    let req = bench::Request {
+                        states: bench::expand(&state)?,
+                        thread_counts,
+                        opts,
+                        in_process,
+                        exe: std::env::current_exe().context("cannot find the crumple binary")?,
+                        cache: bench::cache_root(),
+                    };
+                    bench::execute(&req)?
+                }
+            };
+            for r in &results {
+                if json {
+                    let _ = writeln!(text, "{}", serde_json::to_string(r)?);
+                }
+            }
+            if !json {
+                text.push_str(&bench::table(&results));
+            }
+            if let Some(png) = &plot {
+                bench::write_scaling_plot(&png.with_extension(""), &results)?;
+                let stem = png.with_extension("");
+                eprintln!("scaling figure -> {}.png, .svg, .csv", stem.display());
             }
         }
     }
