@@ -373,7 +373,7 @@ fn command(command: Command) -> Result<String> {
             fit_range,
         } => {
             use crumple::analysis::fit::{fit_power_law, Region};
-            use crumple::analysis::plot::{write_loglog, LogLog, Series};
+            use crumple::analysis::plot::{write_loglog, LogLog, Series, Style};
             let region = match &fit_range {
                 None => Region::Auto { tol: 0.03 },
                 Some(r) => {
@@ -483,14 +483,19 @@ fn command(command: Command) -> Result<String> {
                 );
                 let d1p: Vec<(f64, f64)> = rows.iter().map(|r| (r.p_star, r.d1)).collect();
                 let d2p: Vec<(f64, f64)> = rows.iter().map(|r| (r.p_star, r.d2)).collect();
-                d1s.push(Series {
-                    label: label.clone(),
-                    points: d1p.clone(),
-                });
-                d2s.push(Series {
-                    label: label.clone(),
-                    points: d2p.clone(),
-                });
+                let color = d1s.len();
+                d1s.push(Series::new(
+                    label.clone(),
+                    d1p.clone(),
+                    Style::Points,
+                    color,
+                ));
+                d2s.push(Series::new(
+                    label.clone(),
+                    d2p.clone(),
+                    Style::Points,
+                    color,
+                ));
                 for (name, pts, series) in [("d1", &d1p, &mut d1s), ("d2", &d2p, &mut d2s)] {
                     match fit_power_law(pts, region, 1000, 1) {
                         Some(f) => {
@@ -515,13 +520,15 @@ fn command(command: Command) -> Result<String> {
                                 f.rms.to_string(),
                                 f.automatic.to_string(),
                             ])?;
-                            series.push(Series {
-                                label: format!("fit: s = {:.3}, α = {:.3}", f.s, f.alpha),
-                                points: [f.p_min, f.p_max]
+                            series.push(Series::new(
+                                format!("fit: s = {:.3}, α = {:.3}", f.s, f.alpha),
+                                [f.p_min, f.p_max]
                                     .iter()
                                     .map(|&p| (p, f.prefactor * p.powf(f.s)))
                                     .collect(),
-                            });
+                                Style::Line,
+                                color,
+                            ));
                         }
                         None => {
                             let _ = writeln!(
@@ -558,6 +565,7 @@ fn command(command: Command) -> Result<String> {
                         x_label: "P* = (P/Y)(R0/h)",
                         y_label: y,
                         series,
+                        vlines: &[],
                     },
                 ) {
                     Ok(()) => {

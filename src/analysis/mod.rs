@@ -8,3 +8,4 @@ pub mod plot;
 pub mod void;
 pub mod wedged;
 pub mod whole_range;
+pub mod work;
