@@ -29,7 +29,7 @@ beads=$(awk '/ atoms$/{print $1; exit}' "$work/lmp/data.lmp")
 echo "# $(date -u +%F) $(lscpu | sed -n 's/^Model name: *//p'), $(nproc) cores; $cfg, ${run_dir:-initial sheet} ${state_step}, $beads beads, $steps steps"
 echo "threads,crumple_s_per_bead_step,lammps_s_per_bead_step,ratio"
 for t in ${THREADS:-1 2}; do
-  c=$("$bin" --threads "$t" bench "$work/model.toml" --steps "$steps" --json "${from[@]}" | python3 -c 'import json,sys; print(json.load(sys.stdin)["s_per_bead_step"])')
+  c=$("$bin" --threads "$t" bench "$work/model.toml" --steps "$steps" --json --no-output "${from[@]}" | python3 -c 'import json,sys; print(json.load(sys.stdin)["s_per_bead_step"])')
   if [ "$t" = 1 ]; then lmp_cmd=(lmp); else lmp_cmd=(mpirun --allow-run-as-root --oversubscribe -np "$t" lmp); fi
   (cd "$work/lmp" && "${lmp_cmd[@]}" -in in.bench -log log.bench -screen none -nocite)
   loop=$(awk '/^Loop time of/{print $4}' "$work/lmp/log.bench")

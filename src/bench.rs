@@ -1021,7 +1021,13 @@ mod plot {
             .axis_desc_style(("sans-serif", 24))
             .label_style(("sans-serif", 20))
             .x_label_formatter(&|v: &f64| format!("{v:.0}"))
-            .y_label_formatter(&|v: &f64| format!("{v:.1e}"))
+            .y_label_formatter(&|v: &f64| {
+                if *v == 0.0 {
+                    "0".into()
+                } else {
+                    format!("{v:.1e}")
+                }
+            })
             .light_line_style(RGBColor(235, 235, 235))
             .bold_line_style(RGBColor(200, 200, 200))
             .draw()
@@ -1035,7 +1041,7 @@ mod plot {
                     c.mix(0.12).filled(),
                 )))
                 .map_err(err)?
-                .label(format!("±20% of the mean, {t} thread(s)"))
+                .label(format!("±20% of the mean, {}", threads_label(t)))
                 .legend(move |(x, y)| {
                     Rectangle::new([(x, y - 6), (x + 30, y + 6)], c.mix(0.25).filled())
                 });
@@ -1056,7 +1062,7 @@ mod plot {
             chart
                 .draw_series(LineSeries::new(pts.iter().copied(), c.stroke_width(2)))
                 .map_err(err)?
-                .label(format!("{t} thread(s), mean {m:.2e} s"))
+                .label(format!("{}, mean {m:.2e} s", threads_label(t)))
                 .legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 30, y)], c.stroke_width(2))
                 });
@@ -1069,11 +1075,19 @@ mod plot {
             .background_style(WHITE.mix(0.9))
             .border_style(BLACK)
             .label_font(("sans-serif", 20))
-            .position(SeriesLabelPosition::UpperRight)
+            .position(SeriesLabelPosition::LowerRight)
             .draw()
             .map_err(err)?;
         root.present().map_err(err)?;
         Ok(())
+    }
+
+    fn threads_label(t: usize) -> String {
+        if t == 1 {
+            "1 thread".into()
+        } else {
+            format!("{t} threads")
+        }
     }
 
     fn mean_of(results: &[BenchResult], threads: usize) -> f64 {
@@ -1218,6 +1232,53 @@ mod tests {
         for (n, _) in STATES {
             assert!(state_kind(n).is_some(), "{n}");
         }
+    }
+
+    /// The figure is written from results (those of one loaded run, docs/performance.md) as
+    /// PNG, SVG and CSV.
+    #[test]
+    fn scaling_plot_is_written() {
+        let dir = std::env::temp_dir().join(format!("crumple-scaling-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mk = |beads: usize, threads: usize, s: f64| BenchResult {
+            state: format!("flat-{beads}"),
+            source: String::new(),
+            beads,
+            threads,
+            steps: 2000,
+            seconds: s * beads as f64 * 2000.0,
+            bead_steps_per_s: 1.0 / s,
+            s_per_bead_step: s,
+            peak_rss_bytes: Some(800 * beads as u64),
+            bytes_per_bead: Some(800.0),
+            rss_method: "child process".into(),
+            nlist_builds: 0,
+            phase_seconds: Default::default(),
+            output: None,
+            crumple_version: String::new(),
+        };
+        let results = [
+            mk(3463, 1, 2.63e-7),
+            mk(13459, 1, 2.86e-7),
+            mk(62143, 1, 3.17e-7),
+            mk(246949, 1, 3.58e-7),
+            mk(3463, 2, 2.62e-7),
+            mk(13459, 2, 2.99e-7),
+            mk(62143, 2, 3.79e-7),
+            mk(246949, 2, 3.35e-7),
+        ];
+        let stem = dir.join("scaling");
+        write_scaling_plot(&stem, &results).unwrap();
+        for ext in ["png", "svg", "csv"] {
+            let m = std::fs::metadata(stem.with_extension(ext)).unwrap();
+            assert!(m.len() > 100, "{ext}");
+        }
+        let csv = std::fs::read_to_string(stem.with_extension("csv")).unwrap();
+        assert_eq!(csv.lines().count(), 9);
+        if std::env::var_os("CRUMPLE_KEEP_PLOT").is_none() {
+            let _ = std::fs::remove_dir_all(&dir);
+        }
+        assert!(write_scaling_plot(&stem, &[]).is_err());
     }
 
     #[test]

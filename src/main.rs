@@ -725,9 +725,14 @@ fn command(command: Command) -> Result<String> {
                 text.push_str(&bench::table(&results));
             }
             if let Some(png) = &plot {
-                bench::write_scaling_plot(&png.with_extension(""), &results)?;
                 let stem = png.with_extension("");
-                eprintln!("scaling figure -> {}.png, .svg, .csv", stem.display());
+                bench::write_scaling_plot(&stem, &results)?;
+                let msg = format!("scaling figure -> {}.png, .svg, .csv", stem.display());
+                if json {
+                    eprintln!("{msg}");
+                } else {
+                    let _ = writeln!(text, "{msg}");
+                }
             }
         }
     }
