@@ -868,13 +868,25 @@ pub fn table(results: &[BenchResult]) -> String {
         .max()
         .unwrap_or(5)
         .max(5);
+    // The known phases, then any further phase the engine reports (by its key).
+    let mut columns: Vec<(String, String)> = PHASES
+        .iter()
+        .map(|(k, title)| (k.to_string(), title.to_string()))
+        .collect();
+    for r in results {
+        for k in r.phase_seconds.keys() {
+            if !columns.iter().any(|(c, _)| c == k) {
+                columns.push((k.clone(), k.clone()));
+            }
+        }
+    }
     let mut t = String::new();
     let _ = write!(
         t,
         "{:<w$} {:>7} {:>3} {:>6} {:>12} {:>11}",
         "state", "beads", "thr", "steps", "bead-steps/s", "s/bead-step"
     );
-    for (_, title) in PHASES {
+    for (_, title) in &columns {
         let _ = write!(t, " {title:>9}");
     }
     let _ = writeln!(
@@ -888,13 +900,20 @@ pub fn table(results: &[BenchResult]) -> String {
             "{:<w$} {:>7} {:>3} {:>6} {:>12.4e} {:>11.3e}",
             r.state, r.beads, r.threads, r.steps, r.bead_steps_per_s, r.s_per_bead_step
         );
-        for (key, _) in PHASES {
-            let _ = write!(t, " {:>9}", sci(r.phase_per_bead_step(key)));
+        for (key, _) in &columns {
+            let v = if key == "output" && r.output.is_none() {
+                "off".into()
+            } else {
+                sci(r.phase_per_bead_step(key))
+            };
+            let _ = write!(t, " {v:>9}");
         }
         let _ = writeln!(
             t,
             " {:>11} {:>9} {:>7}",
-            sci(r.output.as_ref().map(|o| o.amortized_s_per_bead_step)),
+            r.output
+                .as_ref()
+                .map_or("off".into(), |o| sci(Some(o.amortized_s_per_bead_step))),
             r.peak_rss_bytes
                 .map_or("-".into(), |b| format!("{:.1}M", b as f64 / 1048576.0)),
             r.bytes_per_bead.map_or("-".into(), |b| format!("{b:.0}"))
