@@ -2,12 +2,13 @@
 //!
 //! Cells have edge `cutoff + skin`. Instead of a dense grid over the wall sphere (whose size
 //! grows as R³ while a flat sheet fills only a plane), cell coordinates are hashed into a table
-//! of about 2N buckets: distinct cells sharing a bucket only add candidates that the distance
+//! of about 4N buckets: distinct cells sharing a bucket only add candidates that the distance
 //! test rejects. Each bead's list is sorted by neighbour index, so the order of the force sum,
 //! and therefore every bit of the result, does not depend on when the list was last rebuilt: a
 //! run resumed from a checkpoint rebuilds its list at a different step and still reproduces the
 //! uninterrupted run exactly.
 
+use crate::par::SharedMut;
 use crate::sheet::Topology;
 use crate::Vec3;
 use rayon::prelude::*;
@@ -25,25 +26,50 @@ pub struct NeighborList {
     bucket_of: Vec<u32>,
     bucket_start: Vec<u32>,
     order: Vec<u32>,
+    fill: Vec<u32>,
+    /// Positions in bucket order.
+    sorted_x: Vec<Vec3>,
     /// Number of builds so far.
     pub builds: u64,
+}
+
+/// ⌊v⌋ as an integer, without `f64::floor` (a library call on baseline x86-64, which has no
+/// rounding instruction). Exact for |v| < 2⁶³, far beyond any cell coordinate.
+#[inline(always)]
+fn floor_i64(v: f64) -> i64 {
+    let t = v as i64;
+    t - i64::from((t as f64) > v)
 }
 
 #[inline(always)]
 fn cell_of(x: Vec3, inv: f64) -> [i64; 3] {
     [
-        (x.x * inv).floor() as i64,
-        (x.y * inv).floor() as i64,
-        (x.z * inv).floor() as i64,
+        floor_i64(x.x * inv),
+        floor_i64(x.y * inv),
+        floor_i64(x.z * inv),
     ]
+}
+
+const HASH: [u64; 3] = [
+    0x9E37_79B9_7F4A_7C15,
+    0xC2B2_AE3D_27D4_EB4F,
+    0x1656_67B1_9E37_79F9,
+];
+
+/// The bucket of a cell from the per-axis parts of its hash, (c_d as u64)·HASH[d] xored.
+#[inline(always)]
+fn bucket_of_parts(h: u64, mask: u64) -> usize {
+    ((h ^ (h >> 29)) & mask) as usize
 }
 
 #[inline(always)]
 fn bucket(c: [i64; 3], mask: u64) -> usize {
-    let h = (c[0] as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
-        ^ (c[1] as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F)
-        ^ (c[2] as u64).wrapping_mul(0x1656_67B1_9E37_79F9);
-    ((h ^ (h >> 29)) & mask) as usize
+    bucket_of_parts(
+        (c[0] as u64).wrapping_mul(HASH[0])
+            ^ (c[1] as u64).wrapping_mul(HASH[1])
+            ^ (c[2] as u64).wrapping_mul(HASH[2]),
+        mask,
+    )
 }
 
 impl NeighborList {
@@ -57,6 +83,8 @@ impl NeighborList {
             bucket_of: Vec::new(),
             bucket_start: Vec::new(),
             order: Vec::new(),
+            fill: Vec::new(),
+            sorted_x: Vec::new(),
             builds: 0,
         }
     }
@@ -92,11 +120,15 @@ impl NeighborList {
         }
     }
 
+    /// Builds the list. Beads are sorted by bucket and visited in that order, so that beads of
+    /// one cell follow each other: the 27 neighbouring buckets are looked up once per cell, and
+    /// the candidates are read from a copy of the positions in the same order, contiguous in
+    /// memory. The lists are then moved to bead order.
     pub fn build(&mut self, topo: &Topology, x: &[Vec3]) {
         let n = x.len();
         let reach = self.cutoff + self.skin;
         let inv = 1.0 / reach;
-        let table = (2 * n).next_power_of_two().max(16);
+        let table = (4 * n).next_power_of_two().max(16);
         let mask = (table - 1) as u64;
 
         // Counting sort of beads by bucket.
@@ -114,14 +146,24 @@ impl NeighborList {
             self.bucket_start[k + 1] += self.bucket_start[k];
         }
         self.order.resize(n, 0);
-        let mut fill = self.bucket_start.clone();
+        self.fill.clear();
+        self.fill.extend_from_slice(&self.bucket_start[..table]);
         for (i, &b) in self.bucket_of.iter().enumerate() {
-            self.order[fill[b as usize] as usize] = i as u32;
-            fill[b as usize] += 1;
+            let slot = &mut self.fill[b as usize];
+            self.order[*slot as usize] = i as u32;
+            *slot += 1;
         }
+        let order = &self.order;
+        self.sorted_x.resize(n, Vec3::ZERO);
+        self.sorted_x
+            .par_iter_mut()
+            .with_min_len(crate::par::CHUNK)
+            .enumerate()
+            .for_each(|(k, p)| *p = x[order[k] as usize]);
 
         let reach2 = reach * reach;
-        let (bstart, order) = (&self.bucket_start, &self.order);
+        let (bstart, xs) = (&self.bucket_start, &self.sorted_x);
+        // Per chunk of sorted positions: the list length of each, and the lists.
         let chunks: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(crate::par::CHUNK))
             .into_par_iter()
             .map(|c| {
@@ -129,52 +171,91 @@ impl NeighborList {
                 let hi = (lo + crate::par::CHUNK).min(n);
                 let mut counts = Vec::with_capacity(hi - lo);
                 let mut out = Vec::with_capacity((hi - lo) * 12);
-                let mut seen = [usize::MAX; 27];
-                for i in lo..hi {
-                    let xi = x[i];
+                let mut ranges = [(0u32, 0u32); 27];
+                let mut nranges = 0;
+                let mut cell = None;
+                for k in lo..hi {
+                    let i = order[k] as usize;
+                    let xi = xs[k];
                     let ci = cell_of(xi, inv);
-                    let before = out.len();
-                    let mut nseen = 0;
-                    for dx in -1..=1 {
-                        for dy in -1..=1 {
-                            for dz in -1..=1 {
-                                let b = bucket([ci[0] + dx, ci[1] + dy, ci[2] + dz], mask);
-                                // Two neighbouring cells may share a bucket: visit it once.
-                                if seen[..nseen].contains(&b) {
-                                    continue;
+                    if cell != Some(ci) {
+                        cell = Some(ci);
+                        nranges = 0;
+                        let part = |d: usize| {
+                            [-1, 0, 1].map(|o: i64| ((ci[d] + o) as u64).wrapping_mul(HASH[d]))
+                        };
+                        let (px, py, pz) = (part(0), part(1), part(2));
+                        for hx in px {
+                            for hy in py {
+                                for hz in pz {
+                                    let b = bucket_of_parts(hx ^ hy ^ hz, mask);
+                                    let r = (bstart[b], bstart[b + 1]);
+                                    // Two neighbouring cells may share a bucket (rarely: the
+                                    // table has 4N buckets); its beads then come twice, and
+                                    // the list is deduplicated after sorting.
+                                    ranges[nranges] = r;
+                                    nranges += usize::from(r.0 < r.1);
                                 }
-                                seen[nseen] = b;
-                                nseen += 1;
-                                for &j in &order[bstart[b] as usize..bstart[b + 1] as usize] {
-                                    if j as usize != i
-                                        && (x[j as usize] - xi).length_squared() < reach2
-                                        && !topo.is_bonded(i, j)
-                                    {
-                                        out.push(j);
-                                    }
+                            }
+                        }
+                    }
+                    let before = out.len();
+                    for &(s, e) in &ranges[..nranges] {
+                        let (s, e) = (s as usize, e as usize);
+                        let (xr, jr) = (&xs[s..e], &order[s..e]);
+                        for (q, xm) in xr.iter().enumerate() {
+                            if (*xm - xi).length_squared() < reach2 {
+                                let j = jr[q];
+                                if j as usize != i && !topo.is_bonded(i, j) {
+                                    out.push(j);
                                 }
                             }
                         }
                     }
                     out[before..].sort_unstable();
-                    counts.push((out.len() - before) as u32);
+                    let mut len = before;
+                    for m in before..out.len() {
+                        if len == before || out[m] != out[len - 1] {
+                            out[len] = out[m];
+                            len += 1;
+                        }
+                    }
+                    out.truncate(len);
+                    counts.push((len - before) as u32);
                 }
                 (counts, out)
             })
             .collect();
 
+        // Lists in bead order: each bead's start, then every chunk copies its lists in place.
         self.start.clear();
-        self.start.reserve(n + 1);
-        self.start.push(0);
-        self.list.clear();
-        let mut acc = 0u32;
-        for (counts, out) in &chunks {
-            for &c in counts {
-                acc += c;
-                self.start.push(acc);
+        self.start.resize(n + 1, 0);
+        for (c, (counts, _)) in chunks.iter().enumerate() {
+            for (k, &cnt) in counts.iter().enumerate() {
+                self.start[order[c * crate::par::CHUNK + k] as usize + 1] = cnt;
             }
-            self.list.extend_from_slice(out);
         }
+        for i in 0..n {
+            self.start[i + 1] += self.start[i];
+        }
+        self.list.clear();
+        self.list.resize(self.start[n] as usize, 0);
+        let (start, dst) = (&self.start, SharedMut(self.list.as_mut_ptr()));
+        chunks
+            .par_iter()
+            .enumerate()
+            .for_each(|(c, (counts, out))| {
+                let mut src = 0;
+                for (k, &cnt) in counts.iter().enumerate() {
+                    let i = order[c * crate::par::CHUNK + k] as usize;
+                    let at = start[i] as usize;
+                    for (m, &j) in out[src..src + cnt as usize].iter().enumerate() {
+                        // SAFETY: bead i's range start[i]..start[i+1] is written by this task only.
+                        unsafe { *dst.get(at + m) = j };
+                    }
+                    src += cnt as usize;
+                }
+            });
         self.x_ref.clear();
         self.x_ref.extend_from_slice(x);
         self.builds += 1;
@@ -184,7 +265,12 @@ impl NeighborList {
     pub fn bytes(&self) -> usize {
         self.x_ref.capacity() * 24
             + (self.start.capacity() + self.list.capacity()) * 4
-            + (self.bucket_of.capacity() + self.bucket_start.capacity() + self.order.capacity()) * 4
+            + (self.bucket_of.capacity()
+                + self.bucket_start.capacity()
+                + self.order.capacity()
+                + self.fill.capacity())
+                * 4
+            + self.sorted_x.capacity() * 24
     }
 }
 

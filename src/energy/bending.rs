@@ -14,14 +14,15 @@
 //! the references, tested against finite differences), with one sweep over the beads instead of
 //! three; a test checks the two agree.
 
-use super::dihedral::hinge_geometry;
+use super::dihedral::{hinge_geometry, HingeLanes, Lanes3, LANES};
 use super::plasticity::PlasticLaw;
-use super::stretching::spring_force;
+use super::stretching::{spring_force, spring_force_along};
 use super::{EnergyTerm, Fault, TriangleBarrier};
 use crate::par::{det_sum, SharedMut};
 use crate::sheet::Topology;
 use crate::Vec3;
 use rayon::prelude::*;
+use std::ops::Range;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// What the hinge loop adds besides bending (nothing, for the bending term alone).
@@ -159,75 +160,34 @@ impl Bending {
         topo: &Topology,
         x: &[Vec3],
         f: &mut [Vec3],
-        (tp, yn): (SharedMut<f64>, SharedMut<f64>),
+        state: (SharedMut<f64>, SharedMut<f64>),
         law: Option<PlasticLaw>,
         fused: Fused,
     ) -> Result<(), Fault> {
-        let kappa = self.kappa;
-        let barrier_rc2 = fused
-            .barrier
-            .and_then(|b| b.form)
-            .map_or(0.0, |f| f.cutoff() * f.cutoff());
-        let fp = SharedMut(f.as_mut_ptr());
+        // The topology's indices are below its bead count; the writes below rely on it.
+        assert!(x.len() == f.len() && topo.adj_start.len() == x.len() + 1);
+        let ctx = HingeLoop {
+            topo,
+            x,
+            f: SharedMut(f.as_mut_ptr()),
+            state,
+            law,
+            kappa: self.kappa,
+            elastic: self.theta_p.is_empty(),
+            springs: fused.springs,
+            barrier: fused.barrier,
+            barrier_rc2: fused
+                .barrier
+                .and_then(|b| b.form)
+                .map_or(0.0, |f| f.cutoff() * f.cutoff()),
+        };
         let bad = AtomicUsize::new(usize::MAX);
-        let elastic = self.theta_p.is_empty();
         for class in &topo.hinge_blocks.classes {
             class.par_iter().for_each(|block| {
-                for h in block.clone() {
-                    let [ia, ib, ic, id] = topo.hinges[h].map(|i| i as usize);
-                    let Some(g) = hinge_geometry(x[ia], x[ib], x[ic], x[id]) else {
-                        bad.fetch_min(h, Ordering::Relaxed);
-                        continue;
-                    };
-                    // dE/dθ = κ̃ sin(θ − θ_p).
-                    let de = if elastic {
-                        kappa * g.sin
-                    } else {
-                        // SAFETY: hinge h is visited by exactly one task; written only with a law.
-                        let theta_p = unsafe {
-                            if let Some(law) = law {
-                                law.return_map(g.theta(), tp.get(h), yn.get(h));
-                            }
-                            *tp.get(h)
-                        };
-                        let (sp, cp) = theta_p.sin_cos();
-                        kappa * (g.sin * cp - g.cos * sp)
-                    };
-                    // SAFETY: no two blocks of a class share a bead.
-                    unsafe {
-                        *fp.get(ia) -= g.grad[0] * de;
-                        *fp.get(ib) -= g.grad[1] * de;
-                        *fp.get(ic) -= g.grad[2] * de;
-                        *fp.get(id) -= g.grad[3] * de;
-                    }
-                    if let Some(k) = fused.springs {
-                        let fb = spring_force(k, x[ib], x[ic]);
-                        // SAFETY: as above; b and c are this hinge's beads.
-                        unsafe {
-                            *fp.get(ib) += fb;
-                            *fp.get(ic) -= fb;
-                        }
-                    }
-                    if let Some(bar) = fused.barrier {
-                        let owns = topo.hinge_owns[h];
-                        for (k, (bit, t)) in [(1, [ia, ib, ic]), (2, [id, ic, ib])]
-                            .into_iter()
-                            .enumerate()
-                        {
-                            let mut ft = [Vec3::ZERO; 3];
-                            // The barrier's own screen, from the hinge's cross products: almost
-                            // every triangle stops here without touching memory again.
-                            if owns & bit != 0
-                                && g.area2[k] < barrier_rc2 * g.longest2[k]
-                                && bar.triangle(x, t.map(|i| i as u32), Some(&mut ft)) > 0.0
-                            {
-                                for (m, &i) in t.iter().enumerate() {
-                                    // SAFETY: as above; the triangle's beads are the hinge's.
-                                    unsafe { *fp.get(i) += ft[m] };
-                                }
-                            }
-                        }
-                    }
+                // SAFETY: blocks of a class share no bead, each hinge is in one block, and the
+                // caller gives exclusive access to the hinge state.
+                if let Some(h) = unsafe { ctx.block(block.clone()) } {
+                    bad.fetch_min(h, Ordering::Relaxed);
                 }
             });
         }
@@ -235,6 +195,165 @@ impl Bending {
             usize::MAX => Ok(()),
             hinge => Err(Fault::DegenerateTriangle { hinge }),
         }
+    }
+}
+
+/// What one block of the hinge loop needs.
+struct HingeLoop<'a> {
+    topo: &'a Topology,
+    x: &'a [Vec3],
+    f: SharedMut<Vec3>,
+    state: (SharedMut<f64>, SharedMut<f64>),
+    law: Option<PlasticLaw>,
+    kappa: f64,
+    elastic: bool,
+    springs: Option<f64>,
+    barrier: Option<&'a TriangleBarrier>,
+    barrier_rc2: f64,
+}
+
+// SAFETY: the raw pointers are only written at indices no other task touches (see `block`).
+unsafe impl Sync for HingeLoop<'_> {}
+
+impl HingeLoop<'_> {
+    /// The hinges of `range`, in order; returns the first degenerate one. Picks the widest vector
+    /// instructions the CPU has: the arithmetic is the same, lane by lane, so are the bits.
+    ///
+    /// # Safety
+    /// No other task may touch the beads or hinges of `range` during the call.
+    unsafe fn block(&self, range: Range<usize>) -> Option<usize> {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                return self.block_avx512(range);
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                return self.block_avx2(range);
+            }
+        }
+        self.block_lanes(range)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn block_avx512(&self, range: Range<usize>) -> Option<usize> {
+        self.block_lanes(range)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn block_avx2(&self, range: Range<usize>) -> Option<usize> {
+        self.block_lanes(range)
+    }
+
+    /// [`LANES`] hinges at a time: their geometry, forces, edge springs and barrier screens in
+    /// vector lanes, then the scatter hinge by hinge in hinge order (the same sums, in the same
+    /// order, as one hinge at a time).
+    #[inline(always)]
+    unsafe fn block_lanes(&self, range: Range<usize>) -> Option<usize> {
+        let (x, fp) = (self.x, self.f);
+        let mut first_bad = None;
+        let mut lanes = HingeLanes::default();
+        let mut fs = Lanes3::default();
+        let mut t = [Lanes3::default(); 4];
+        let mut de = [0.0; LANES];
+        let mut owns = [0u8; LANES];
+        let mut screen = [0u8; LANES];
+        let mut idx = [[0u32; 4]; LANES];
+        let rc2 = self.barrier_rc2;
+        let mut h0 = range.start;
+        while h0 < range.end {
+            let len = (range.end - h0).min(LANES);
+            // A short last group repeats its last hinge in the unused lanes.
+            for l in 0..LANES {
+                let h = h0 + l.min(len - 1);
+                idx[l] = self.topo.hinges[h];
+                owns[l] = self.topo.hinge_owns[h];
+            }
+            lanes.fill(x, &idx);
+            // dE/dθ = κ̃ sin(θ − θ_p).
+            if self.elastic {
+                for l in 0..LANES {
+                    de[l] = self.kappa * lanes.sin[l];
+                }
+            } else {
+                let (tp, yn) = self.state;
+                for l in (0..LANES).take(len) {
+                    let (sin, cos, h) = (lanes.sin[l], lanes.cos[l], h0 + l);
+                    // SAFETY: hinge h is visited by exactly one task; written only with a law.
+                    let theta_p = unsafe {
+                        if let Some(law) = self.law {
+                            if lanes.ok[l] {
+                                law.return_map(sin.atan2(cos), tp.get(h), yn.get(h));
+                            }
+                        }
+                        *tp.get(h)
+                    };
+                    let (sp, cp) = theta_p.sin_cos();
+                    de[l] = self.kappa * (sin * cp - cos * sp);
+                }
+            }
+            for l in 0..LANES {
+                for k in 0..4 {
+                    t[k].set(l, lanes.grad[k].get(l) * de[l]);
+                }
+            }
+            if let Some(k) = self.springs {
+                for l in 0..LANES {
+                    fs.set(
+                        l,
+                        spring_force_along(k, lanes.edge.get(l), lanes.edge_len[l]),
+                    );
+                }
+            }
+            if self.barrier.is_some() {
+                // The barrier's own screen, from the hinge's cross products: almost every
+                // triangle stops here without touching memory again.
+                for l in 0..LANES {
+                    screen[l] = (owns[l] & 1)
+                        * u8::from(lanes.area2[0][l] < rc2 * lanes.longest2[0][l])
+                        | (owns[l] & 2) * u8::from(lanes.area2[1][l] < rc2 * lanes.longest2[1][l]);
+                }
+            }
+            // (`take(len)` over the lanes, not `0..len`: the lane arrays then need no bounds check.)
+            for l in (0..LANES).take(len) {
+                if !lanes.ok[l] {
+                    first_bad.get_or_insert(h0 + l);
+                    continue;
+                }
+                let [ia, ib, ic, id] = idx[l].map(|i| i as usize);
+                // SAFETY: no two blocks of a class share a bead; b and c are this hinge's beads.
+                unsafe {
+                    *fp.get(ia) -= t[0].get(l);
+                    *fp.get(id) -= t[3].get(l);
+                    if self.springs.is_some() {
+                        // The same two sums as `f -= t; f += fb`, in that order.
+                        let (pb, pc) = (fp.get(ib), fp.get(ic));
+                        *pb = *pb - t[1].get(l) + fs.get(l);
+                        *pc = *pc - t[2].get(l) - fs.get(l);
+                    } else {
+                        *fp.get(ib) -= t[1].get(l);
+                        *fp.get(ic) -= t[2].get(l);
+                    }
+                }
+                if screen[l] != 0 {
+                    let bar = self.barrier.expect("screened only with a barrier");
+                    for (bit, tri) in [(1, [ia, ib, ic]), (2, [id, ic, ib])] {
+                        let mut ft = [Vec3::ZERO; 3];
+                        if screen[l] & bit != 0
+                            && bar.triangle(x, tri.map(|i| i as u32), Some(&mut ft)) > 0.0
+                        {
+                            for (m, &i) in tri.iter().enumerate() {
+                                // SAFETY: as above; the triangle's beads are the hinge's.
+                                unsafe { *fp.get(i) += ft[m] };
+                            }
+                        }
+                    }
+                }
+            }
+            h0 += len;
+        }
+        first_bad
     }
 }
 
@@ -335,6 +454,79 @@ mod tests {
         let fmax = fb.iter().map(|v| v.length()).fold(0.0, f64::max);
         for (p, q) in fa.iter().zip(&fb) {
             assert!((*p - *q).length() <= 1e-12 * fmax, "{p} vs {q}");
+        }
+    }
+
+    /// The vector paths (AVX-512, AVX2, chosen at run time) and the baseline build of the same
+    /// lane loop give the same bits, and a hinge at a time gives them too.
+    #[test]
+    fn vector_paths_match_the_scalar_hinge_loop_bit_for_bit() {
+        use crate::energy::WcaForm;
+        let s = Sheet::disc(9.5);
+        let topo = &s.topology;
+        let x = crate::system::jiggled(&s.flat, 0.3, 11);
+        let barrier = TriangleBarrier {
+            form: Some(WcaForm {
+                epsilon: 3.0,
+                sigma: 0.6,
+            }),
+        };
+        let law = PlasticLaw {
+            yield_angle: 0.05,
+            hardening: 0.5,
+        };
+        let mut runs = Vec::new();
+        for path in 0..3 {
+            let mut b = Bending::new(7.0, Some(law), topo.hinges.len());
+            let mut f = vec![Vec3::ZERO; x.len()];
+            let state = (
+                SharedMut(b.theta_p.as_mut_ptr()),
+                SharedMut(b.yield_now.as_mut_ptr()),
+            );
+            let ctx = HingeLoop {
+                topo,
+                x: &x,
+                f: SharedMut(f.as_mut_ptr()),
+                state,
+                law: Some(law),
+                kappa: b.kappa,
+                elastic: false,
+                springs: Some(40.0),
+                barrier: Some(&barrier),
+                barrier_rc2: barrier.form.unwrap().cutoff().powi(2),
+            };
+            for class in &topo.hinge_blocks.classes {
+                for block in class {
+                    // SAFETY: one block at a time, state and forces borrowed for the test.
+                    unsafe {
+                        match path {
+                            0 => ctx.block(block.clone()),
+                            1 => ctx.block_lanes(block.clone()),
+                            _ => {
+                                // One hinge per call: the lanes hold one hinge, repeated.
+                                for h in block.clone() {
+                                    ctx.block_lanes(h..h + 1);
+                                }
+                                None
+                            }
+                        };
+                    }
+                }
+            }
+            runs.push((f, b.theta_p.clone()));
+        }
+        assert!(runs[0].1.iter().any(|&p| p != 0.0), "some hinge yielded");
+        for r in &runs[1..] {
+            assert!(runs[0]
+                .0
+                .iter()
+                .zip(&r.0)
+                .all(|(p, q)| p.to_array().map(f64::to_bits) == q.to_array().map(f64::to_bits)));
+            assert!(runs[0]
+                .1
+                .iter()
+                .zip(&r.1)
+                .all(|(p, q)| p.to_bits() == q.to_bits()));
         }
     }
 

@@ -19,6 +19,9 @@ pub struct HingeGeometry {
     /// triangle barrier's screen needs, already at hand here.
     pub area2: [f64; 2],
     pub longest2: [f64; 2],
+    /// The shared edge b₂ = x_c − x_b and its length, which the fused loop's spring reuses.
+    pub edge: Vec3,
+    pub edge_len: f64,
 }
 
 impl HingeGeometry {
@@ -31,6 +34,17 @@ impl HingeGeometry {
 /// The hinge's angle and gradient; `None` when a triangle has (numerically) no area.
 #[inline(always)]
 pub fn hinge_geometry(xa: Vec3, xb: Vec3, xc: Vec3, xd: Vec3) -> Option<HingeGeometry> {
+    let (g, ok) = hinge_geometry_unchecked(xa, xb, xc, xd);
+    ok.then_some(g)
+}
+
+/// The hinge's geometry computed without a branch, and whether it is valid (both triangles and
+/// the shared edge of nonzero size; otherwise the values are meaningless). Branch-free so that
+/// [`HingeLanes`] can evaluate [`LANES`] hinges at once in vector registers: the one formula
+/// serves the scalar and the vector paths, and both give the same bits (IEEE operations are
+/// exact lane by lane, and Rust never fuses a multiply and an add on its own).
+#[inline(always)]
+pub fn hinge_geometry_unchecked(xa: Vec3, xb: Vec3, xc: Vec3, xd: Vec3) -> (HingeGeometry, bool) {
     let b1 = xb - xa;
     let b2 = xc - xb;
     let b3 = xd - xc;
@@ -39,9 +53,7 @@ pub fn hinge_geometry(xa: Vec3, xb: Vec3, xc: Vec3, xd: Vec3) -> Option<HingeGeo
     let m2 = m.length_squared();
     let n2 = n.length_squared();
     let b22 = b2.length_squared();
-    if !(m2 > 1e-300 && n2 > 1e-300 && b22 > 1e-300) {
-        return None;
-    }
+    let ok = (m2 > 1e-300) & (n2 > 1e-300) & (b22 > 1e-300);
     let b2l = b22.sqrt();
     // Three divisions instead of six (division is the slowest arithmetic of the hinge loop):
     // 1/m² = n²/(|m||n|)², 1/n² = m²/(|m||n|)². cos θ keeps its own division so that a flat
@@ -60,16 +72,90 @@ pub fn hinge_geometry(xa: Vec3, xb: Vec3, xc: Vec3, xd: Vec3) -> Option<HingeGeo
     let gb = -ga - ga * s1 + gd * s3;
     let gc = -gd + ga * s1 - gd * s3;
     let (b12, b32) = (b1.length_squared(), b3.length_squared());
-    Some(HingeGeometry {
-        cos,
-        sin,
-        grad: [ga, gb, gc, gd],
-        area2: [m2, n2],
-        longest2: [
-            b12.max(b22).max((b1 + b2).length_squared()),
-            b22.max(b32).max((b2 + b3).length_squared()),
-        ],
-    })
+    (
+        HingeGeometry {
+            cos,
+            sin,
+            grad: [ga, gb, gc, gd],
+            area2: [m2, n2],
+            longest2: [
+                b12.max(b22).max((b1 + b2).length_squared()),
+                b22.max(b32).max((b2 + b3).length_squared()),
+            ],
+            edge: b2,
+            edge_len: b2l,
+        },
+        ok,
+    )
+}
+
+/// Hinges evaluated together: the vector width of the bonded loop (eight f64 lanes fill an
+/// AVX-512 register, two AVX2 registers or four SSE2 ones).
+pub const LANES: usize = 8;
+
+/// Three coordinates of [`LANES`] vectors, one array per coordinate.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Lanes3 {
+    pub x: [f64; LANES],
+    pub y: [f64; LANES],
+    pub z: [f64; LANES],
+}
+
+impl Lanes3 {
+    #[inline(always)]
+    pub fn set(&mut self, l: usize, v: Vec3) {
+        self.x[l] = v.x;
+        self.y[l] = v.y;
+        self.z[l] = v.z;
+    }
+
+    #[inline(always)]
+    pub fn get(&self, l: usize) -> Vec3 {
+        Vec3::new(self.x[l], self.y[l], self.z[l])
+    }
+}
+
+/// The geometry of [`LANES`] hinges, lane l holding what [`hinge_geometry_unchecked`] gives for
+/// hinge l, structure of arrays.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct HingeLanes {
+    pub cos: [f64; LANES],
+    pub sin: [f64; LANES],
+    pub grad: [Lanes3; 4],
+    pub area2: [[f64; LANES]; 2],
+    pub longest2: [[f64; LANES]; 2],
+    pub edge: Lanes3,
+    pub edge_len: [f64; LANES],
+    pub ok: [bool; LANES],
+}
+
+impl HingeLanes {
+    /// Evaluates the hinges with bead indices `hinges` at positions `x`. Indices beyond `x` are
+    /// clamped to its last bead (a valid topology has none), which keeps the loop free of
+    /// bounds checks and so vectorisable.
+    #[inline(always)]
+    pub fn fill(&mut self, x: &[Vec3], hinges: &[[u32; 4]; LANES]) {
+        assert!(!x.is_empty());
+        let last = x.len() - 1;
+        for l in 0..LANES {
+            // SAFETY: every index is clamped to 0..x.len().
+            let [a, b, c, d] =
+                hinges[l].map(|i| unsafe { *x.get_unchecked((i as usize).min(last)) });
+            let (g, ok) = hinge_geometry_unchecked(a, b, c, d);
+            self.cos[l] = g.cos;
+            self.sin[l] = g.sin;
+            for k in 0..4 {
+                self.grad[k].set(l, g.grad[k]);
+            }
+            self.area2[0][l] = g.area2[0];
+            self.area2[1][l] = g.area2[1];
+            self.longest2[0][l] = g.longest2[0];
+            self.longest2[1][l] = g.longest2[1];
+            self.edge.set(l, g.edge);
+            self.edge_len[l] = g.edge_len;
+            self.ok[l] = ok;
+        }
+    }
 }
 
 #[cfg(test)]

@@ -17,7 +17,12 @@ pub struct Stretching {
 #[inline(always)]
 pub fn spring_force(k: f64, xi: Vec3, xj: Vec3) -> Vec3 {
     let d = xj - xi;
-    let r = d.length();
+    spring_force_along(k, d, d.length())
+}
+
+/// [`spring_force`] from the bond vector d = x_j − x_i and its length r, when both are at hand.
+#[inline(always)]
+pub fn spring_force_along(k: f64, d: Vec3, r: f64) -> Vec3 {
     d * (k * (r - 1.0) / r)
 }
 
