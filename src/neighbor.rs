@@ -26,7 +26,6 @@ pub struct NeighborList {
     bucket_of: Vec<u32>,
     bucket_start: Vec<u32>,
     order: Vec<u32>,
-    fill: Vec<u32>,
     /// Positions in bucket order.
     sorted_x: Vec<Vec3>,
     /// Number of builds so far.
@@ -83,7 +82,6 @@ impl NeighborList {
             bucket_of: Vec::new(),
             bucket_start: Vec::new(),
             order: Vec::new(),
-            fill: Vec::new(),
             sorted_x: Vec::new(),
             builds: 0,
         }
@@ -137,19 +135,20 @@ impl NeighborList {
             .par_iter_mut()
             .enumerate()
             .for_each(|(i, b)| *b = bucket(cell_of(x[i], inv), mask) as u32);
+        // Counts at b + 2, prefix sums, then a fill that advances bucket_start[b + 1] from the
+        // start of bucket b to its end: bucket b ends up as bucket_start[b]..bucket_start[b + 1]
+        // with no second array of cursors.
         self.bucket_start.clear();
-        self.bucket_start.resize(table + 1, 0);
+        self.bucket_start.resize(table + 2, 0);
         for &b in &self.bucket_of {
-            self.bucket_start[b as usize + 1] += 1;
+            self.bucket_start[b as usize + 2] += 1;
         }
-        for k in 0..table {
+        for k in 0..=table {
             self.bucket_start[k + 1] += self.bucket_start[k];
         }
         self.order.resize(n, 0);
-        self.fill.clear();
-        self.fill.extend_from_slice(&self.bucket_start[..table]);
         for (i, &b) in self.bucket_of.iter().enumerate() {
-            let slot = &mut self.fill[b as usize];
+            let slot = &mut self.bucket_start[b as usize + 1];
             self.order[*slot as usize] = i as u32;
             *slot += 1;
         }
@@ -265,11 +264,7 @@ impl NeighborList {
     pub fn bytes(&self) -> usize {
         self.x_ref.capacity() * 24
             + (self.start.capacity() + self.list.capacity()) * 4
-            + (self.bucket_of.capacity()
-                + self.bucket_start.capacity()
-                + self.order.capacity()
-                + self.fill.capacity())
-                * 4
+            + (self.bucket_of.capacity() + self.bucket_start.capacity() + self.order.capacity()) * 4
             + self.sorted_x.capacity() * 24
     }
 }

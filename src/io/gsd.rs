@@ -525,49 +525,82 @@ impl GsdReader {
     }
 }
 
-/// One frame's chunks, gathered in memory so they reach the file in one write.
+/// Writes one chunk's bytes.
+type ChunkWriter<'a> = Box<dyn FnOnce(&mut dyn Write) -> std::io::Result<()> + 'a>;
+
+/// One frame's chunks: their index data, and writers that stream their bytes to the file in
+/// [`GsdWriter::commit`] (a frame is never held in memory whole).
 #[derive(Default)]
-struct FrameBuf {
-    data: Vec<u8>,
-    /// (name, type id, n, m, offset in `data`).
-    chunks: Vec<(String, u8, u64, u32, u64)>,
+struct FrameBuf<'a> {
+    /// (name, type id, n, m, offset in the frame's data, the bytes' writer).
+    chunks: Vec<(String, u8, u64, u32, u64, ChunkWriter<'a>)>,
+    /// Bytes of the frame's data.
+    len: u64,
 }
 
-impl FrameBuf {
-    fn add(&mut self, name: &str, type_id: u8, n: u64, m: u32, fill: impl FnOnce(&mut Vec<u8>)) {
-        let offset = self.data.len() as u64;
-        fill(&mut self.data);
-        debug_assert_eq!(
-            self.data.len() as u64 - offset,
-            n * m as u64 * type_id::size(type_id).unwrap(),
-            "{name}"
-        );
-        self.chunks.push((name.to_owned(), type_id, n, m, offset));
+impl<'a> FrameBuf<'a> {
+    fn add(
+        &mut self,
+        name: &str,
+        type_id: u8,
+        n: u64,
+        m: u32,
+        write: impl FnOnce(&mut dyn Write) -> std::io::Result<()> + 'a,
+    ) {
+        let offset = self.len;
+        self.len += n * m as u64 * type_id::size(type_id).unwrap();
+        self.chunks
+            .push((name.to_owned(), type_id, n, m, offset, Box::new(write)));
     }
 
-    fn add_u32s(&mut self, name: &str, n: usize, m: u32, it: impl Iterator<Item = u32>) {
-        self.add(name, type_id::UINT32, n as u64, m, |d| {
-            it.for_each(|v| d.extend_from_slice(&v.to_le_bytes()))
+    fn add_u32s(&mut self, name: &str, n: usize, m: u32, it: impl Iterator<Item = u32> + 'a) {
+        self.add(name, type_id::UINT32, n as u64, m, move |w| {
+            it.into_iter()
+                .try_for_each(|v| w.write_all(&v.to_le_bytes()))
         });
     }
 
-    fn add_f64s(&mut self, name: &str, values: &[f64]) {
-        self.add(name, type_id::DOUBLE, values.len() as u64, 1, |d| {
+    fn add_f64s(&mut self, name: &str, values: &'a [f64]) {
+        self.add(name, type_id::DOUBLE, values.len() as u64, 1, move |w| {
             values
                 .iter()
-                .for_each(|v| d.extend_from_slice(&v.to_le_bytes()))
+                .try_for_each(|v| w.write_all(&v.to_le_bytes()))
         });
     }
 
     /// A list of type names as the schema wants it: NT rows of M bytes, 0-padded.
     fn add_types(&mut self, name: &str, types: &[&str]) {
         let m = types.iter().map(|t| t.len()).max().unwrap_or(0) + 1;
-        self.add(name, type_id::INT8, types.len() as u64, m as u32, |d| {
-            for t in types {
-                d.extend_from_slice(t.as_bytes());
-                d.resize(d.len() + m - t.len(), 0);
-            }
-        });
+        let mut d = Vec::new();
+        for t in types {
+            d.extend_from_slice(t.as_bytes());
+            d.resize(d.len() + m - t.len(), 0);
+        }
+        self.add(
+            name,
+            type_id::INT8,
+            types.len() as u64,
+            m as u32,
+            move |w| w.write_all(&d),
+        );
+    }
+}
+
+/// A writer that counts what passes through it (to check each chunk's size).
+struct Counted<'a, W: Write> {
+    inner: &'a mut W,
+    bytes: u64,
+}
+
+impl<W: Write> Write for Counted<'_, W> {
+    fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+        let k = self.inner.write(b)?;
+        self.bytes += k as u64;
+        Ok(k)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
     }
 }
 
@@ -664,7 +697,7 @@ impl GsdWriter {
                 for e in reader.frame_entries(f) {
                     let c = reader.read_entry(e)?;
                     let name = &reader.names[e.id as usize];
-                    buf.add(name, c.type_id, c.n, c.m, |d| d.extend_from_slice(&c.bytes));
+                    buf.add(name, c.type_id, c.n, c.m, move |w| w.write_all(&c.bytes));
                 }
                 w.commit(buf)?;
             }
@@ -752,34 +785,40 @@ impl GsdWriter {
         let topology = self.first.is_none_or(|c| c != (n32, b32));
 
         let mut buf = FrameBuf::default();
-        buf.data
-            .reserve(n * (12 + 8 * frame.bead_fields.len()) + frame.bonds.len() * 8 + 256);
-        buf.add("configuration/step", type_id::UINT64, 1, 1, |d| {
-            d.extend_from_slice(&frame.step.to_le_bytes())
+        let step = frame.step;
+        buf.add("configuration/step", type_id::UINT64, 1, 1, move |w| {
+            w.write_all(&step.to_le_bytes())
         });
         if self.first.is_none() {
-            buf.add("configuration/dimensions", type_id::UINT8, 1, 1, |d| {
-                d.push(3)
+            buf.add("configuration/dimensions", type_id::UINT8, 1, 1, |w| {
+                w.write_all(&[3])
             });
         }
         let l = (2.0 * frame.r_wall * 1.05 + 2.0) as f32;
-        buf.add("configuration/box", type_id::FLOAT, 6, 1, |d| {
-            for v in [l, l, l, 0.0, 0.0, 0.0] {
-                d.extend_from_slice(&v.to_le_bytes());
-            }
+        buf.add("configuration/box", type_id::FLOAT, 6, 1, move |w| {
+            [l, l, l, 0.0, 0.0, 0.0]
+                .iter()
+                .try_for_each(|v| w.write_all(&v.to_le_bytes()))
         });
         buf.add_u32s("particles/N", 1, 1, [n32].into_iter());
         if topology {
             buf.add_types("particles/types", &["A"]);
             buf.add_u32s("particles/typeid", n, 1, std::iter::repeat_n(0, n));
         }
-        buf.add("particles/position", type_id::FLOAT, n as u64, 3, |d| {
-            for p in frame.positions {
-                for v in [p.x as f32, p.y as f32, p.z as f32] {
-                    d.extend_from_slice(&v.to_le_bytes());
-                }
-            }
-        });
+        let positions = frame.positions;
+        buf.add(
+            "particles/position",
+            type_id::FLOAT,
+            n as u64,
+            3,
+            move |w| {
+                positions.iter().try_for_each(|p| {
+                    [p.x as f32, p.y as f32, p.z as f32]
+                        .iter()
+                        .try_for_each(|v| w.write_all(&v.to_le_bytes()))
+                })
+            },
+        );
         if topology {
             let nb = frame.bonds.len();
             buf.add_u32s("bonds/N", 1, 1, [b32].into_iter());
@@ -790,8 +829,9 @@ impl GsdWriter {
         for f in frame.bead_fields {
             buf.add_f64s(&format!("log/particles/{}", f.name), &f.values);
         }
-        buf.add_f64s("log/crumple/time", &[frame.time]);
-        buf.add_f64s("log/crumple/r_wall", &[frame.r_wall]);
+        let (time, r_wall) = ([frame.time], [frame.r_wall]);
+        buf.add_f64s("log/crumple/time", &time);
+        buf.add_f64s("log/crumple/r_wall", &r_wall);
 
         self.commit(buf)?;
         if topology && self.first.is_none() {
@@ -808,8 +848,13 @@ impl GsdWriter {
         let io = |e: std::io::Error| io_err(&path)(e);
 
         let mut new_names: Vec<&str> = Vec::new();
-        let mut entries = Vec::with_capacity(buf.chunks.len());
-        for (name, type_id, n, m, offset) in &buf.chunks {
+        let (chunks, writers): (Vec<_>, Vec<_>) = buf
+            .chunks
+            .into_iter()
+            .map(|(name, t, n, m, offset, w)| ((name, t, n, m, offset), w))
+            .unzip();
+        let mut entries = Vec::with_capacity(chunks.len());
+        for (name, type_id, n, m, offset) in &chunks {
             if name.is_empty() || name.contains('\0') {
                 return Err(invalid(&path, format!("bad chunk name {name:?}")));
             }
@@ -852,8 +897,23 @@ impl GsdWriter {
         let mut header = self.header;
         let mut end = self.end;
         self.file.seek(SeekFrom::Start(end)).map_err(io)?;
-        self.file.write_all(&buf.data).map_err(io)?;
-        end += buf.data.len() as u64;
+        {
+            let mut w = std::io::BufWriter::with_capacity(1 << 16, &mut self.file);
+            for ((name, type_id, n, m, _), write) in chunks.iter().zip(writers) {
+                let mut counted = Counted {
+                    inner: &mut w,
+                    bytes: 0,
+                };
+                write(&mut counted).map_err(io)?;
+                debug_assert_eq!(
+                    counted.bytes,
+                    n * *m as u64 * type_id::size(*type_id).unwrap(),
+                    "{name}"
+                );
+            }
+            w.flush().map_err(io)?;
+        }
+        end += buf.len;
 
         let mut namelist_used = self.namelist_used;
         if !new_names.is_empty() {

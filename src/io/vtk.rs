@@ -57,7 +57,7 @@ use std::io;
 use std::path::{Component, Path, PathBuf};
 
 use super::frame::{Field, Frame};
-use super::write_atomic;
+use super::{write_atomic, write_atomic_with};
 
 /// Name of the bead-index array in the point data.
 pub const ID_ARRAY: &str = "id";
@@ -68,8 +68,9 @@ pub const ID_ARRAY: &str = "id";
 /// If the frame is inconsistent (a field of the wrong length, a triangle naming a bead that does
 /// not exist, an empty or repeated array name); [`write_vtp`] returns those as errors instead.
 pub fn vtp_bytes(frame: &Frame) -> Vec<u8> {
-    match encode(frame) {
-        Ok(bytes) => bytes,
+    let mut out = Vec::new();
+    match encode(frame, &mut out) {
+        Ok(()) => out,
         Err(e) => panic!("vtp_bytes: {e}"),
     }
 }
@@ -81,8 +82,8 @@ pub fn vtp_bytes(frame: &Frame) -> Vec<u8> {
 /// does not exist, or an array name is empty or repeated within its section (`id` is taken in
 /// the point data).
 pub fn write_vtp(path: &Path, frame: &Frame) -> io::Result<()> {
-    let bytes = encode(frame)?;
-    write_atomic(path, &bytes)
+    check(frame)?;
+    write_atomic_with(path, |w| encode(frame, w))
 }
 
 fn invalid(msg: String) -> io::Error {
@@ -162,24 +163,24 @@ impl Payload<'_> {
         }
     }
 
-    fn write(&self, out: &mut Vec<u8>) {
+    fn write(&self, out: &mut impl io::Write) -> io::Result<()> {
         match self {
-            Payload::F64(v) => v.iter().for_each(|x| out.extend(x.to_le_bytes())),
-            Payload::Points(p) => p.iter().for_each(|q| {
+            Payload::F64(v) => v.iter().try_for_each(|x| out.write_all(&x.to_le_bytes())),
+            Payload::Points(p) => p.iter().try_for_each(|q| {
                 q.to_array()
                     .iter()
-                    .for_each(|x| out.extend(x.to_le_bytes()))
+                    .try_for_each(|x| out.write_all(&x.to_le_bytes()))
             }),
             Payload::Connectivity(t) => t
                 .iter()
                 .flatten()
-                .for_each(|&b| out.extend(i64::from(b).to_le_bytes())),
+                .try_for_each(|&b| out.write_all(&i64::from(b).to_le_bytes())),
             Payload::Offsets(n) => {
-                (1..=*n).for_each(|k| out.extend((3 * k as i64).to_le_bytes()));
+                (1..=*n).try_for_each(|k| out.write_all(&(3 * k as i64).to_le_bytes()))
             }
-            Payload::Ids(n) => (0..*n).for_each(|k| out.extend((k as i64).to_le_bytes())),
-            Payload::OneF64(x) => out.extend(x.to_le_bytes()),
-            Payload::OneI64(x) => out.extend(x.to_le_bytes()),
+            Payload::Ids(n) => (0..*n).try_for_each(|k| out.write_all(&(k as i64).to_le_bytes())),
+            Payload::OneF64(x) => out.write_all(&x.to_le_bytes()),
+            Payload::OneI64(x) => out.write_all(&x.to_le_bytes()),
         }
     }
 }
@@ -224,7 +225,8 @@ impl<'a> Layout<'a> {
     }
 }
 
-fn encode(frame: &Frame) -> io::Result<Vec<u8>> {
+/// Streams the file to `out`, the XML header first, then the appended arrays.
+fn encode(frame: &Frame, out: &mut impl io::Write) -> io::Result<()> {
     check(frame)?;
     let n = frame.positions.len();
     let nt = frame.triangles.len();
@@ -277,16 +279,12 @@ fn encode(frame: &Frame) -> io::Result<Vec<u8>> {
         .push_str("      </Polys>\n    </Piece>\n  </PolyData>\n");
     l.xml.push_str("  <AppendedData encoding=\"raw\">\n   _");
 
-    let mut out = Vec::with_capacity(l.xml.len() + l.offset + 64);
-    out.extend_from_slice(l.xml.as_bytes());
-    let start = out.len();
+    out.write_all(l.xml.as_bytes())?;
     for p in &l.payloads {
-        out.extend((p.bytes() as u64).to_le_bytes());
-        p.write(&mut out);
+        out.write_all(&(p.bytes() as u64).to_le_bytes())?;
+        p.write(out)?;
     }
-    debug_assert_eq!(out.len() - start, l.offset);
-    out.extend_from_slice(b"\n  </AppendedData>\n</VTKFile>\n");
-    Ok(out)
+    out.write_all(b"\n  </AppendedData>\n</VTKFile>\n")
 }
 
 /// One snapshot listed in a [`Pvd`].

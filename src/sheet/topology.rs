@@ -8,7 +8,6 @@
 //! forces in the same order whatever the thread count. Beads are numbered row by row, so a block
 //! is a contiguous stretch of memory and the scatter sweeps the arrays once per class.
 
-use std::collections::{BTreeMap, HashMap};
 use std::ops::Range;
 
 /// Beads (a, b, c, d) of one hinge; b–c is the shared edge.
@@ -40,15 +39,34 @@ pub struct Topology {
 
 impl Topology {
     /// Topology of the sites with lattice coordinates `ij` (as produced by `disc_sites`).
+    ///
+    /// Built with flat arrays and sorts only (no maps of small vectors), so that building the
+    /// sheet never needs more memory than running it: about 100 bytes per bead at the peak.
     pub fn from_lattice(ij: &[(i32, i32)]) -> Self {
-        let index: HashMap<(i32, i32), u32> =
-            ij.iter().enumerate().map(|(k, &p)| (p, k as u32)).collect();
-        let at = |i: i32, j: i32| index.get(&(i, j)).copied();
+        let n = ij.len();
+        // Dense index over the sites' bounding box (a disc fills π/4 of it).
+        let (imin, imax, jmin, jmax) = ij.iter().fold(
+            (i32::MAX, i32::MIN, i32::MAX, i32::MIN),
+            |(a, b, c, d), &(i, j)| (a.min(i), b.max(i), c.min(j), d.max(j)),
+        );
+        let width = (imax - imin + 1).max(0) as usize;
+        let height = (jmax - jmin + 1).max(0) as usize;
+        let mut grid = vec![u32::MAX; width * height];
+        for (k, &(i, j)) in ij.iter().enumerate() {
+            grid[(j - jmin) as usize * width + (i - imin) as usize] = k as u32;
+        }
+        let at = |i: i32, j: i32| {
+            if i < imin || i > imax || j < jmin || j > jmax {
+                return None;
+            }
+            let k = grid[(j - jmin) as usize * width + (i - imin) as usize];
+            (k != u32::MAX).then_some(k)
+        };
 
-        let mut bonds = Vec::new();
-        let mut triangles = Vec::new();
+        let mut bonds = Vec::with_capacity(3 * n);
+        let mut triangles = Vec::with_capacity(2 * n);
         for &(i, j) in ij {
-            let s = at(i, j).unwrap();
+            let s = at(i, j).expect("every site is in the grid");
             for (di, dj) in [(1, 0), (0, 1), (-1, 1)] {
                 if let Some(t) = at(i + di, j + dj) {
                     bonds.push([s.min(t), s.max(t)]);
@@ -63,77 +81,87 @@ impl Topology {
                 triangles.push([s, b, c]);
             }
         }
+        drop(grid);
         bonds.sort_unstable();
 
-        // Directed edges of each counter-clockwise triangle, keyed by the undirected edge.
-        let mut edges: BTreeMap<(u32, u32), Vec<(u32, u32, u32)>> = BTreeMap::new();
-        for t in &triangles {
+        // The directed edges of every counter-clockwise triangle, sorted by undirected edge and
+        // then by triangle: an edge of two triangles is a hinge, (b, c, a) from the first.
+        let edge_key = |p: u32, q: u32| (u64::from(p.min(q)) << 32) | u64::from(p.max(q));
+        let mut edges: Vec<(u64, u32, u8)> = Vec::with_capacity(3 * triangles.len());
+        for (t, tri) in triangles.iter().enumerate() {
             for k in 0..3 {
-                let (p, q, o) = (t[k], t[(k + 1) % 3], t[(k + 2) % 3]);
-                edges
-                    .entry((p.min(q), p.max(q)))
-                    .or_default()
-                    .push((p, q, o));
+                edges.push((edge_key(tri[k], tri[(k + 1) % 3]), t as u32, k as u8));
             }
         }
-        let mut raw_hinges = Vec::new();
-        for list in edges.values() {
-            if let [(b, c, a), (_, _, d)] = list[..] {
-                raw_hinges.push([a, b, c, d]);
+        edges.sort_unstable();
+        // Each hinge with its two triangles (indices into `triangles`), in edge order.
+        let mut raw_hinges: Vec<(Hinge, [u32; 2])> = Vec::with_capacity(edges.len() / 2);
+        for group in edges.chunk_by(|e, f| e.0 == f.0) {
+            if let [(_, t1, k1), (_, t2, k2)] = *group {
+                let (u, v) = (triangles[t1 as usize], triangles[t2 as usize]);
+                let k1 = k1 as usize;
+                let (b, c, a) = (u[k1], u[(k1 + 1) % 3], u[(k1 + 2) % 3]);
+                let d = v[(k2 as usize + 2) % 3];
+                raw_hinges.push(([a, b, c, d], [t1, t2]));
             }
         }
+        drop(edges);
         let rows: Vec<i32> = ij.iter().map(|&(_, j)| j).collect();
-        let (hinges, hinge_blocks) = strip_blocks(raw_hinges, &rows);
-        let (triangles, triangle_blocks) = strip_blocks(triangles, &rows);
-        let key = |mut t: [u32; 3]| {
-            t.sort_unstable();
-            t
-        };
-        let mut owned = std::collections::HashSet::new();
+        let (hinges, hinge_blocks) = strip_blocks(raw_hinges, |h| &h.0, &rows);
+        let numbered = triangles.iter().enumerate().map(|(t, &x)| (x, t as u32));
+        let (triangles, triangle_blocks) = strip_blocks(numbered.collect(), |t| &t.0, &rows);
+        // Each triangle is evaluated at its first hinge in hinge order.
+        let mut owned = vec![false; triangles.len()];
+        let mut own = |t: u32| !std::mem::replace(&mut owned[t as usize], true);
         let hinge_owns: Vec<u8> = hinges
             .iter()
-            .map(|&[a, b, c, d]| {
-                u8::from(owned.insert(key([a, b, c])))
-                    | (u8::from(owned.insert(key([d, c, b]))) << 1)
-            })
+            .map(|&(_, [t1, t2])| u8::from(own(t1)) | (u8::from(own(t2)) << 1))
             .collect();
         let lone_triangles = triangles
             .iter()
-            .filter(|t| !owned.contains(&key(**t)))
-            .copied()
+            .filter(|t| !owned[t.1 as usize])
+            .map(|t| t.0)
             .collect();
-        let hinge_edges: std::collections::HashSet<[u32; 2]> = hinges
+        let mut hinge_edges: Vec<[u32; 2]> = hinges
             .iter()
-            .map(|h| [h[1].min(h[2]), h[1].max(h[2])])
+            .map(|(h, _)| [h[1].min(h[2]), h[1].max(h[2])])
             .collect();
-
-        let n = ij.len();
-        let mut nb: Vec<Vec<u32>> = vec![Vec::new(); n];
-        for &[i, j] in &bonds {
-            nb[i as usize].push(j);
-            nb[j as usize].push(i);
-        }
-        let mut adj_start = Vec::with_capacity(n + 1);
-        let mut adj = Vec::with_capacity(2 * bonds.len());
-        adj_start.push(0);
-        for list in &mut nb {
-            list.sort_unstable();
-            adj.extend_from_slice(list);
-            adj_start.push(adj.len() as u32);
-        }
+        hinge_edges.sort_unstable();
         let rim_bonds = bonds
             .iter()
-            .filter(|b| !hinge_edges.contains(*b))
+            .filter(|b| hinge_edges.binary_search(b).is_err())
             .copied()
             .collect();
+        drop(hinge_edges);
+
+        // CSR adjacency by counting, each bead's neighbours sorted.
+        let mut adj_start = vec![0u32; n + 1];
+        for &[i, j] in &bonds {
+            adj_start[i as usize + 1] += 1;
+            adj_start[j as usize + 1] += 1;
+        }
+        for i in 0..n {
+            adj_start[i + 1] += adj_start[i];
+        }
+        let mut fill = adj_start.clone();
+        let mut adj = vec![0u32; 2 * bonds.len()];
+        for &[i, j] in &bonds {
+            adj[fill[i as usize] as usize] = j;
+            fill[i as usize] += 1;
+            adj[fill[j as usize] as usize] = i;
+            fill[j as usize] += 1;
+        }
+        for i in 0..n {
+            adj[adj_start[i] as usize..adj_start[i + 1] as usize].sort_unstable();
+        }
         Topology {
             hinge_owns,
             rim_bonds,
             lone_triangles,
             bonds,
-            triangles,
+            triangles: triangles.into_iter().map(|t| t.0).collect(),
             triangle_blocks,
-            hinges,
+            hinges: hinges.into_iter().map(|h| h.0).collect(),
             hinge_blocks,
             adj_start,
             adj,
@@ -171,13 +199,22 @@ impl Blocks {
     }
 }
 
-/// Groups `items` by the strip of their lowest row (stable within a strip) and puts even strips
-/// in class 0, odd strips in class 1.
-fn strip_blocks<const K: usize>(items: Vec<[u32; K]>, rows: &[i32]) -> (Vec<[u32; K]>, Blocks) {
-    let lowest = |t: &[u32; K]| t.iter().map(|&b| rows[b as usize]).min().unwrap_or(0);
+/// Groups `items` (whose beads `beads` gives) by the strip of their lowest row, stable within a
+/// strip, and puts even strips in class 0, odd strips in class 1.
+fn strip_blocks<T>(
+    mut items: Vec<T>,
+    beads: impl Fn(&T) -> &[u32],
+    rows: &[i32],
+) -> (Vec<T>, Blocks) {
     let base = rows.iter().copied().min().unwrap_or(0);
-    let strip = |t: &[u32; K]| ((lowest(t) - base) / STRIP_ROWS) as usize;
-    let mut items = items;
+    let strip = |t: &T| {
+        let lowest = beads(t)
+            .iter()
+            .map(|&b| rows[b as usize])
+            .min()
+            .unwrap_or(0);
+        ((lowest - base) / STRIP_ROWS) as usize
+    };
     items.sort_by_key(|t| strip(t));
     let mut blocks = Blocks::default();
     let mut start = 0;
