@@ -255,8 +255,12 @@ impl NeighborList {
                     src += cnt as usize;
                 }
             });
-        self.x_ref.clear();
-        self.x_ref.extend_from_slice(x);
+        self.x_ref.resize(n, Vec3::ZERO);
+        self.x_ref
+            .par_iter_mut()
+            .with_min_len(crate::par::CHUNK)
+            .zip(x)
+            .for_each(|(r, p)| *r = *p);
         self.builds += 1;
     }
 

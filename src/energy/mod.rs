@@ -137,7 +137,12 @@ impl Model {
         plastic_update: bool,
     ) -> Result<(), Fault> {
         let mut clock = Clock::start();
-        f.iter_mut().for_each(|v| *v = Vec3::ZERO);
+        {
+            use rayon::prelude::*;
+            f.par_iter_mut()
+                .with_min_len(crate::par::CHUNK)
+                .for_each(|v| *v = Vec3::ZERO);
+        }
         self.wca.nlist.update(topo, x);
         clock.lap(&mut self.times.neighbor);
         // Stretching, bending and the triangle barrier in one sweep (bending.rs, module doc).
