@@ -125,8 +125,48 @@ pub struct WallConfig {
     pub epsilon: Option<f64>,
     /// Initial radius (default: rim radius + wall cut-off + 0.5, no bead feels the wall).
     pub r_start: Option<f64>,
-    /// Shrinking speed dR/dt (default 0.1; slower, or holds, for quasi-static P–D data).
+    /// Shrinking speed dR/dt (default 0.1; slower, or holds, for quasi-static P–D data). In
+    /// pressure mode, the largest |dR/dt| the wall may reach.
     pub speed: Option<f64>,
+    /// How the wall moves: "speed" (absent in a resolved config) or "pressure".
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub control: Option<WallControl>,
+    /// Pressure mode: the wall's mass M (default: the sheet's mass, N beads of mass 1).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mass: Option<f64>,
+    /// Pressure mode: the wall's damping rate Γ (default [`default_wall_damping`]: 2√k/R0).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub damping: Option<f64>,
+    /// Pressure mode: the target P* of each level, ascending (resolved from the ramp below when
+    /// not given).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub p_star_levels: Option<Vec<f64>>,
+    /// Pressure mode: a geometric ramp from `p_star_start` to `p_star_end` with
+    /// `levels_per_decade` levels per decade (default 4), instead of `p_star_levels`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub p_star_start: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub p_star_end: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub levels_per_decade: Option<u64>,
+    /// Pressure mode: steps at each level (default [`DEFAULT_LEVEL_STEPS`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub level_steps: Option<u64>,
+    /// Pressure mode: the last steps of each level over which its relaxed pressure and radius
+    /// are averaged (default level_steps/2).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub level_average_steps: Option<u64>,
+}
+
+/// How the wall moves.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum WallControl {
+    /// At constant speed `wall.speed`, with optional `[[hold]]`s.
+    #[default]
+    Speed,
+    /// The radius obeys M·R̈ = 4πR²(P_wall − P_target) − M·Γ·Ṙ, P_target stepped through levels.
+    Pressure,
 }
 
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -218,6 +258,32 @@ pub fn default_epsilon(m: &Moduli, sigma: f64) -> f64 {
 /// 0.5 runs crash near D1 ≈ 0.35, at 0.25 they reach D1 = 0.5 (docs/robustness.md).
 pub const DEFAULT_DT_FRACTION: f64 = 0.25;
 
+/// Default damping rate Γ of the pressure-controlled wall, in units of the inverse sound-crossing
+/// time √k/R0 of the disc: Γ = 2√k/R0 (see [`default_wall_damping`]).
+pub const DEFAULT_WALL_DAMPING_FACTOR: f64 = 2.0;
+
+/// Default damping rate Γ of the pressure-controlled wall of mass M = N (the sheet's mass).
+///
+/// The wall and the ball form an oscillator of stiffness K = −d(4πR²P)/dR. With P ∝ R^(−n),
+/// n ≈ 7–9 for a crumpled ball (measured), K ≈ 4πR·P·n, and with M = N ≈ 3.9·R0², R ≈ 0.4·R0,
+/// P = P*·k_S/R0, the wall's frequency is ω_w ≈ √(10·P*)·√k/R0: the ball's breathing mode,
+/// √k/R0 the inverse time sound (speed √(Y₂D/ρ) = √k on the lattice) takes to cross the disc.
+/// (Measured: ω_w = 13.4 at P* = 0.3 for R0 = 15, k_B = 1000, against 12.3 from the formula;
+/// docs/validation.md.) Γ = 2√k/R0 damps it critically at P* ≈ 0.1, the middle of the usual
+/// ramps on a log scale; above, the ringing after a level change dies in 2/Γ = R0/√k (0.14 time
+/// units for R0 = 15, 1.2 for R0 = 130, against ~40 time units of a level), below, the wall
+/// relaxes in Γ/ω_w² = R0/(5P*√k) (24 time units at P* = 0.01 for R0 = 130). The speed cap
+/// (`wall.speed`) bounds the overshoot of the underdamped levels: δP/P ≈ n·v/(ω_w·R) < 1%.
+pub fn default_wall_damping(m: &Moduli, r0: f64) -> f64 {
+    DEFAULT_WALL_DAMPING_FACTOR * m.k_lattice.sqrt() / r0
+}
+
+/// Default number of steps at each pressure level.
+pub const DEFAULT_LEVEL_STEPS: u64 = 20_000;
+
+/// Default number of pressure levels per decade of P* of a ramp given by its ends.
+pub const DEFAULT_LEVELS_PER_DECADE: u64 = 4;
+
 /// Largest σ for which the flat sheet's second neighbours (at √3) lie beyond 2^(1/6)σ.
 pub const SIGMA_MAX: f64 = 1.543_125_9;
 
@@ -271,14 +337,41 @@ impl Config {
         }
     }
 
+    /// The stop condition of a resolved config. A pressure ramp without one ends at its last
+    /// level; this then gives that level's P* (what the LAMMPS export, which runs the speed
+    /// protocol, stops at).
     pub fn stop(&self) -> Stop {
+        match self.stop_condition() {
+            Some(s) => s,
+            None => Stop::PStar(
+                self.wall
+                    .p_star_levels
+                    .as_ref()
+                    .and_then(|l| l.last().copied())
+                    .expect("resolved config has a stop condition or a pressure ramp"),
+            ),
+        }
+    }
+
+    /// The stop condition given in `[stop]`, if any (a pressure ramp may have none).
+    pub fn stop_condition(&self) -> Option<Stop> {
         let n = bead_count(self.sheet.r0, self.h());
         match (self.stop.r_wall, self.stop.d1, self.stop.p_star) {
-            (Some(r), _, _) => Stop::Radius(r),
-            (_, Some(d), _) => Stop::Radius(radius_for_d1(n, self.h(), d)),
-            (_, _, Some(p)) => Stop::PStar(p),
-            _ => unreachable!("resolved config has a stop condition"),
+            (Some(r), _, _) => Some(Stop::Radius(r)),
+            (_, Some(d), _) => Some(Stop::Radius(radius_for_d1(n, self.h(), d))),
+            (_, _, Some(p)) => Some(Stop::PStar(p)),
+            _ => None,
         }
+    }
+
+    /// Whether the wall is pressure-controlled.
+    pub fn pressure_control(&self) -> bool {
+        self.wall.control == Some(WallControl::Pressure)
+    }
+
+    /// The pressure P = P*·Y·h/R0 of a dimensionless P* = (P/Y)(R0/h) (resolved config).
+    pub fn pressure_of_p_star(&self, p_star: f64) -> f64 {
+        p_star * self.moduli().young_3d * self.h() / self.sheet.r0
     }
 
     /// Hash of everything that determines the trajectory (not output intervals or the stop).
@@ -526,6 +619,8 @@ impl Config {
         if speed * dt > 0.01 * sw {
             return Err(bad("wall.speed", speed, format!("must be ≤ {:.4}: the wall may move at most 1% of its σ_w = {sw} per step (dt = {dt:.5})", 0.01 * sw / dt)));
         }
+        resolve_pressure_control(&mut c.wall, n, dt, default_wall_damping(&moduli, r0))?;
+        let pressure_mode = c.pressure_control();
         let d = &mut c.dynamics;
         d.temperature = Some(nonneg(
             "dynamics.temperature",
@@ -545,7 +640,19 @@ impl Config {
         // Stop.
         let s = &c.stop;
         let given = [s.r_wall.is_some(), s.d1.is_some(), s.p_star.is_some()];
-        if given.iter().filter(|&&g| g).count() != 1 {
+        let count = given.iter().filter(|&&g| g).count();
+        if pressure_mode && count > 1 {
+            let shown: Vec<String> = [("r_wall", s.r_wall), ("d1", s.d1), ("p_star", s.p_star)]
+                .iter()
+                .filter_map(|(k, v)| v.map(|v| format!("{k} = {v}")))
+                .collect();
+            return Err(bad(
+                "stop",
+                format!("{{ {} }}", shown.join(", ")),
+                "give at most one of r_wall, d1, p_star (with wall.control = \"pressure\" the run also ends after the ramp's last level)",
+            ));
+        }
+        if !pressure_mode && count != 1 {
             let shown: Vec<String> = [("r_wall", s.r_wall), ("d1", s.d1), ("p_star", s.p_star)]
                 .iter()
                 .filter_map(|(k, v)| v.map(|v| format!("{k} = {v}")))
@@ -604,6 +711,13 @@ impl Config {
             (_, Some(d1)) => Some(Stop::Radius(radius_for_d1(n, h, d1))),
             _ => None,
         };
+        if pressure_mode && !c.hold.is_empty() {
+            return Err(bad(
+                "hold",
+                format!("[{} hold(s)]", c.hold.len()),
+                "holds are for wall.control = \"speed\"; with \"pressure\" every level is a hold at its pressure (wall.level_steps)",
+            ));
+        }
         // Holds, ordered by decreasing radius.
         for (k, hold) in c.hold.iter_mut().enumerate() {
             let key = |f: &str| format!("hold[{k}].{f}");
@@ -748,6 +862,189 @@ impl Config {
     }
 }
 
+/// Checks and fills in the keys of the pressure-controlled wall (`wall.control = "pressure"`), or
+/// refuses them in speed mode. `n` beads, time step `dt`, `default_damping` the default Γ.
+fn resolve_pressure_control(
+    w: &mut WallConfig,
+    n: usize,
+    dt: f64,
+    default_damping: f64,
+) -> Result<(), ConfigError> {
+    const ONLY: &str = "only with wall.control = \"pressure\"";
+    if w.control != Some(WallControl::Pressure) {
+        // Speed mode: `control` stays absent, so that a speed-mode config (and its hash) is that
+        // of crumple before the pressure mode existed.
+        w.control = None;
+        let f = |k: &str, v: Option<f64>| v.map_or(Ok(()), |v| Err(bad(k, v, ONLY)));
+        let u = |k: &str, v: Option<u64>| v.map_or(Ok(()), |v| Err(bad(k, v, ONLY)));
+        f("wall.mass", w.mass)?;
+        f("wall.damping", w.damping)?;
+        if let Some(l) = &w.p_star_levels {
+            return Err(bad("wall.p_star_levels", show_list(l), ONLY));
+        }
+        f("wall.p_star_start", w.p_star_start)?;
+        f("wall.p_star_end", w.p_star_end)?;
+        u("wall.levels_per_decade", w.levels_per_decade)?;
+        u("wall.level_steps", w.level_steps)?;
+        u("wall.level_average_steps", w.level_average_steps)?;
+        return Ok(());
+    }
+    let mass = w.mass.unwrap_or(n as f64);
+    if !(mass.is_finite() && mass > 0.0 && mass <= 1e12) {
+        return Err(bad(
+            "wall.mass",
+            mass,
+            "must be a positive finite number ≤ 1e12 (mass units; default: the sheet's mass, one per bead)",
+        ));
+    }
+    w.mass = Some(mass);
+    let damping = w.damping.unwrap_or(default_damping);
+    let max_damping = 2.0 / dt;
+    if !(damping.is_finite() && damping > 0.0 && damping <= max_damping) {
+        return Err(bad(
+            "wall.damping",
+            damping,
+            format!("must lie in (0, {max_damping:.4}]: a rate (1/time), at most 2/dt (dt = {dt:.5}), beyond which the wall's velocity would reverse every step"),
+        ));
+    }
+    w.damping = Some(damping);
+    let ramp_given =
+        w.p_star_start.is_some() || w.p_star_end.is_some() || w.levels_per_decade.is_some();
+    let levels = match (&w.p_star_levels, ramp_given) {
+        (Some(l), true) => {
+            return Err(bad(
+                "wall.p_star_levels",
+                show_list(l),
+                "give either p_star_levels or p_star_start/p_star_end/levels_per_decade, not both",
+            ))
+        }
+        (Some(l), false) => {
+            if l.is_empty() || l.len() > MAX_LEVELS {
+                return Err(bad(
+                    "wall.p_star_levels",
+                    show_list(l),
+                    format!("must list 1 to {MAX_LEVELS} levels"),
+                ));
+            }
+            for (k, &p) in l.iter().enumerate() {
+                if !(p.is_finite() && p > 0.0) {
+                    return Err(bad(
+                        "wall.p_star_levels",
+                        show_list(l),
+                        format!(
+                            "each level must be a positive finite P* (level {k} is {})",
+                            p.shown()
+                        ),
+                    ));
+                }
+                if k > 0 && p <= l[k - 1] {
+                    return Err(bad(
+                        "wall.p_star_levels",
+                        show_list(l),
+                        format!("the levels must rise strictly (level {k}, {}, is not above level {}, {})", p.shown(), k - 1, l[k - 1].shown()),
+                    ));
+                }
+            }
+            l.clone()
+        }
+        (None, _) => {
+            let (start, end) = match (w.p_star_start, w.p_star_end) {
+                (Some(a), Some(b)) => (a, b),
+                (Some(a), None) => {
+                    return Err(bad(
+                        "wall.p_star_start",
+                        a,
+                        "needs wall.p_star_end too (the ramp's last level)",
+                    ))
+                }
+                (None, Some(b)) => {
+                    return Err(bad(
+                        "wall.p_star_end",
+                        b,
+                        "needs wall.p_star_start too (the ramp's first level)",
+                    ))
+                }
+                (None, None) => {
+                    return Err(bad(
+                        "wall.control",
+                        "\"pressure\"",
+                        "needs a ramp: wall.p_star_levels = [..], or wall.p_star_start and wall.p_star_end (with wall.levels_per_decade, default 4)",
+                    ))
+                }
+            };
+            for (k, v) in [("wall.p_star_start", start), ("wall.p_star_end", end)] {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(bad(k, v, "must be a positive finite P*"));
+                }
+            }
+            if end < start {
+                return Err(bad(
+                    "wall.p_star_end",
+                    end,
+                    format!("must be ≥ wall.p_star_start = {}", start.shown()),
+                ));
+            }
+            let per = w.levels_per_decade.unwrap_or(DEFAULT_LEVELS_PER_DECADE);
+            if !(1..=100).contains(&per) {
+                return Err(bad("wall.levels_per_decade", per, "must lie in [1, 100]"));
+            }
+            // Intervals: the decades times `per`, rounded, at least one unless start = end.
+            let intervals = (per as f64 * (end / start).log10())
+                .round()
+                .max(if end > start { 1.0 } else { 0.0 });
+            if intervals + 1.0 > MAX_LEVELS as f64 {
+                return Err(bad(
+                    "wall.levels_per_decade",
+                    per,
+                    format!(
+                        "gives {} levels from {} to {}; at most {MAX_LEVELS}",
+                        intervals + 1.0,
+                        start.shown(),
+                        end.shown()
+                    ),
+                ));
+            }
+            let j_max = intervals as usize;
+            (0..=j_max)
+                .map(|j| match j {
+                    0 => start,
+                    j if j == j_max => end,
+                    j => start * (end / start).powf(j as f64 / j_max as f64),
+                })
+                .collect()
+        }
+    };
+    w.p_star_levels = Some(levels);
+    w.p_star_start = None;
+    w.p_star_end = None;
+    w.levels_per_decade = None;
+    let steps = w.level_steps.unwrap_or(DEFAULT_LEVEL_STEPS);
+    if steps < 2 {
+        return Err(bad("wall.level_steps", steps, "must be ≥ 2"));
+    }
+    w.level_steps = Some(steps);
+    let avg = w.level_average_steps.unwrap_or(steps / 2);
+    if avg == 0 || avg > steps {
+        return Err(bad(
+            "wall.level_average_steps",
+            avg,
+            format!("must lie in [1, wall.level_steps = {steps}]"),
+        ));
+    }
+    w.level_average_steps = Some(avg);
+    Ok(())
+}
+
+/// Most levels of a pressure ramp.
+pub const MAX_LEVELS: usize = 1000;
+
+fn show_list(l: &[f64]) -> String {
+    format!(
+        "[{}]",
+        l.iter().map(|v| v.shown()).collect::<Vec<_>>().join(", ")
+    )
+}
+
 /// D1 = N (h/2)³ / R³.
 pub fn d1_of(n: usize, h: f64, r: f64) -> f64 {
     n as f64 * (h / 2.0).powi(3) / r.powi(3)
@@ -776,6 +1073,109 @@ mod tests {
     fn unknown_key_is_refused() {
         let e = Config::from_toml(&format!("{MIN}[dynamics]\ntemprature = 1\n")).unwrap_err();
         assert!(e.contains("temprature"), "{e}");
+    }
+
+    /// The resolved config that crumple wrote for `examples/quick.toml` before the pressure mode
+    /// existed: a speed-mode config resolves to the same text (so the same config hash, and old
+    /// runs resume).
+    const QUICK_RESOLVED_BEFORE_PRESSURE_MODE: &str = r#"[sheet]
+r0 = 20.0
+h = 0.9
+
+[material]
+k_bend = 1000.0
+k_stretch = 13168.724279835391
+moduli = "continuum"
+plastic = false
+yield_angle_deg = 10.0
+hardening = 0.5
+
+[self_avoidance]
+epsilon = 128.30005981991684
+sigma = 0.9
+skin = 0.3
+overlap_limit = 0.5
+
+[wall]
+sigma = 0.45
+epsilon = 32.07501495497921
+r_start = 21.9587588167219
+speed = 0.1
+
+[triangle_barrier]
+sigma = 0.4
+epsilon = 12.830005981991684
+
+[dynamics]
+dt = 0.001911424775453013
+temperature = 0.0
+gamma = 1.0
+seed = 1
+perturbation = 0.05
+waviness = 1.0
+bend_deg = 0.0
+max_step = 0.05
+
+[stop]
+d1 = 0.25
+
+[output]
+thermo_every = 500
+snapshot_every = 5000
+checkpoint_every = 10000
+checkpoint_keep = 3
+snapshot_log = 0
+snapshot_d1 = [
+    0.05,
+    0.1,
+    0.15,
+    0.2,
+]
+formats = [
+    "state",
+    "gsd",
+    "vtk",
+]
+"#;
+
+    #[test]
+    fn speed_mode_configs_resolve_as_before() {
+        let c = Config::from_toml(QUICK_RESOLVED_BEFORE_PRESSURE_MODE).unwrap();
+        assert_eq!(
+            c.resolve().unwrap().to_toml(),
+            QUICK_RESOLVED_BEFORE_PRESSURE_MODE
+        );
+        let explicit = QUICK_RESOLVED_BEFORE_PRESSURE_MODE
+            .replace("speed = 0.1\n", "speed = 0.1\ncontrol = \"speed\"\n");
+        let c = Config::from_toml(&explicit).unwrap().resolve().unwrap();
+        assert_eq!(c.to_toml(), QUICK_RESOLVED_BEFORE_PRESSURE_MODE);
+    }
+
+    #[test]
+    fn pressure_ramp_is_resolved_into_levels() {
+        let c = Config::from_toml(
+            "[sheet]\nr0 = 10\n[material]\nk_bend = 100\n[stop]\n[wall]\ncontrol = \"pressure\"\np_star_start = 0.1\np_star_end = 10.0\nlevels_per_decade = 2\n",
+        )
+        .unwrap()
+        .resolve()
+        .unwrap();
+        let l = c.wall.p_star_levels.clone().unwrap();
+        assert_eq!(l.len(), 5);
+        assert_eq!((l[0], l[4]), (0.1, 10.0));
+        assert!(
+            (l[2] - 1.0).abs() < 1e-12 && (l[1] - 0.1 * 10f64.sqrt()).abs() < 1e-12,
+            "{l:?}"
+        );
+        assert_eq!(c.wall.mass, Some(bead_count(10.0, 0.9) as f64));
+        assert!(c.wall.p_star_start.is_none() && c.wall.levels_per_decade.is_none());
+        let again = Config::from_toml(&c.to_toml()).unwrap();
+        assert_eq!(again, c);
+        assert_eq!(again.resolve().unwrap(), c);
+        // No stop condition: the ramp's end (as a P* stop for the LAMMPS export).
+        assert_eq!(c.stop_condition(), None);
+        assert_eq!(c.stop(), Stop::PStar(10.0));
+        let p = c.pressure_of_p_star(2.0);
+        assert!((p / c.moduli().young_3d * (10.0 / 0.9) - 2.0).abs() < 1e-12);
     }
 
     #[test]

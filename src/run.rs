@@ -6,9 +6,12 @@ use crate::energy::plasticity::PlasticLaw;
 use crate::energy::{
     Bending, Clock, Energies, Fault, Model, Stretching, TriangleBarrier, Wall, Wca, WcaForm,
 };
+use crate::integrate::protocol::WallFault;
 use crate::integrate::{Langevin, Phase, Protocol, ProtocolState, StepEvent};
 use crate::io::state::{Kind, SavedState, StateError};
-use crate::io::thermo::{truncate_after, HoldRow, Table, ThermoRow};
+use crate::io::thermo::{
+    truncate_after, upgrade_header, HoldRow, LevelRow, Table, ThermoRow, THERMO_COLUMNS,
+};
 use crate::rng::Noise;
 use crate::sheet::Sheet;
 use crate::snapshot::{Schedule, Snapshots};
@@ -40,9 +43,70 @@ pub enum RunError {
         time: f64,
         r_wall: f64,
         d1: f64,
-        fault: Fault,
+        fault: StepFault,
         advice: String,
     },
+}
+
+/// What stops a step: the model's forces found an unusable state, or the pressure-controlled
+/// wall left its range.
+#[derive(Debug, Clone, PartialEq)]
+pub enum StepFault {
+    Model(Fault),
+    Wall(WallFault),
+}
+
+impl From<Fault> for StepFault {
+    fn from(f: Fault) -> Self {
+        StepFault::Model(f)
+    }
+}
+
+impl From<WallFault> for StepFault {
+    fn from(f: WallFault) -> Self {
+        StepFault::Wall(f)
+    }
+}
+
+impl std::fmt::Display for StepFault {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            StepFault::Model(m) => m.fmt(f),
+            StepFault::Wall(w) => w.fmt(f),
+        }
+    }
+}
+
+/// The energy accounting of a run since step 0 (thermo.csv's last three columns).
+///
+/// * `w_wall`: the work of the wall on the sheet, Σ ½(F_n + F_{n+1})(R_n − R_{n+1}) over steps,
+///   F = 4πR²P the beads' total normal force on the wall at the step's two ends (trapezoid);
+///   positive when compressing. −F is ∂E_wall/∂R, so this is the energy the moving wall puts in.
+/// * `q_bath`: the energy the Langevin friction and noise took out of the beads, exactly the
+///   kinetic-energy change of GJF's friction step (`integrate::langevin`, module doc).
+/// * `q_limit`: the kinetic energy the displacement limit removed.
+///
+/// Then w_wall = (e_total − e_total(0)) + q_bath + q_limit up to velocity Verlet's O(dt²) error
+/// (`tests/energy_balance.rs`, docs/validation.md), for an elastic sheet whose displacement limit
+/// does not act. For a plastic sheet the remainder is also the energy dissipated by plastic flow
+/// (the return map lowers the bending energy at fixed positions), which is not counted apart.
+/// NaN: unknown (a run resumed from a version-2 checkpoint, `io::state`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct EnergyLedger {
+    pub w_wall: f64,
+    pub q_bath: f64,
+    pub q_limit: f64,
+}
+
+impl EnergyLedger {
+    /// The accounting of a state whose history is not known.
+    pub fn unknown() -> Self {
+        EnergyLedger {
+            w_wall: f64::NAN,
+            q_bath: f64::NAN,
+            q_limit: f64::NAN,
+        }
+    }
 }
 
 /// Maps an I/O error to a [`RunError`] naming `path`.
@@ -65,6 +129,8 @@ pub struct Simulation {
     window_n: u64,
     /// Bead-steps slowed by the displacement limit since the last thermo row.
     window_limited: u64,
+    /// Work and heat since step 0.
+    pub ledger: EnergyLedger,
     hash: [u8; 32],
 }
 
@@ -141,9 +207,9 @@ pub fn describe(cfg: &Config) -> Info {
         wall_epsilon: cfg.wall.epsilon.unwrap(),
         r_start,
         d1_start: d1_of(n, cfg.h(), r_start),
-        stop_radius: match cfg.stop() {
-            Stop::Radius(r) => Some(r),
-            Stop::PStar(_) => None,
+        stop_radius: match cfg.stop_condition() {
+            Some(Stop::Radius(r)) => Some(r),
+            _ => None,
         },
         estimated_steps: protocol.estimated_steps(r_start),
         expected_memory_bytes: expected,
@@ -227,6 +293,7 @@ impl Simulation {
             window_sum: 0.0,
             window_n: 0,
             window_limited: 0,
+            ledger: EnergyLedger::default(),
             hash,
         };
         sim.sys.refresh_forces().map_err(|f| sim.diverged(f))?;
@@ -256,15 +323,39 @@ impl Simulation {
         sim.sys.model.bending.yield_now = saved.yield_now;
         sim.sys.step = saved.step;
         sim.pstate = saved.protocol;
+        let fits = match sim.pstate.phase {
+            Phase::Finished => true,
+            Phase::Approach | Phase::Level => sim.protocol.pressure.is_some(),
+            Phase::Compress | Phase::Hold => sim.protocol.pressure.is_none(),
+        };
+        if !fits {
+            return Err(mismatch(format!(
+                "the state's protocol phase ({}) is not one of this config's wall.control",
+                sim.pstate.phase.name()
+            )));
+        }
+        // A run that ended at its stop radius continues when the stop has been moved in.
         if sim.pstate.phase == Phase::Finished {
-            if let Stop::Radius(r) = sim.protocol.stop {
+            if let Some(Stop::Radius(r)) = sim.protocol.stop {
                 if sim.pstate.radius > r {
-                    sim.pstate.phase = Phase::Compress;
+                    match &sim.protocol.pressure {
+                        None => sim.pstate.phase = Phase::Compress,
+                        Some(pc) if sim.pstate.stage < pc.targets.len() => {
+                            sim.pstate.phase = if sim.pstate.stage == 0 && sim.pstate.held == 0 {
+                                Phase::Approach
+                            } else {
+                                Phase::Level
+                            }
+                        }
+                        Some(_) => {}
+                    }
                 }
             }
         }
         sim.window_sum = saved.window_sum;
         sim.window_n = saved.window_n;
+        sim.window_limited = saved.window_limited;
+        sim.ledger = saved.ledger;
         sim.sys.model.wall.radius = sim.pstate.radius;
         sim.sys.refresh_forces().map_err(|f| sim.diverged(f))?;
         Ok(sim)
@@ -278,6 +369,8 @@ impl Simulation {
             protocol: self.pstate,
             window_sum: self.window_sum,
             window_n: self.window_n,
+            window_limited: self.window_limited,
+            ledger: self.ledger,
             x: self.sys.x.clone(),
             v: self.sys.v.clone(),
             theta_p: self.sys.model.bending.theta_p.clone(),
@@ -298,7 +391,7 @@ impl Simulation {
     }
 
     /// One integration step.
-    pub fn step(&mut self) -> Result<StepEvent, Fault> {
+    pub fn step(&mut self) -> Result<StepEvent, StepFault> {
         // Only a hold that may end on a kinetic-energy tolerance needs E_kin every step.
         let needs_ke = self.pstate.phase == Phase::Hold
             && self
@@ -312,22 +405,36 @@ impl Simulation {
             0.0
         };
         let s = &mut self.sys;
+        // The wall's radius and total normal force at the start of the step (for the work).
+        let (r_before, force_before) = (self.pstate.radius, s.model.wall.normal_force);
         let mut clock = Clock::start();
         self.integrator.first_half(&mut s.x, &mut s.v, &s.f, s.step);
         s.step += 1;
+        // Speed mode moves the wall here; pressure mode in `drift_wall` (the other is a no-op).
         let ev = self.protocol.advance(&mut self.pstate, s.step, ke);
+        self.protocol.drift_wall(&mut self.pstate, force_before)?;
         s.model.wall.radius = self.pstate.radius;
         clock.lap(&mut s.model.times.integrate);
         s.model.forces(&s.sheet.topology, &s.x, &mut s.f, true)?;
         let mut clock = Clock::start();
         self.integrator.second_half(&mut s.v, &s.f);
-        clock.lap(&mut s.model.times.integrate);
         let p = s.model.wall.last_pressure();
+        let force_after = s.model.wall.normal_force;
+        let level_ev = self.protocol.kick_wall(&mut self.pstate, p, force_after);
+        clock.lap(&mut s.model.times.integrate);
+        let l = &mut self.ledger;
+        l.w_wall += 0.5 * (force_before + force_after) * (r_before - self.pstate.radius);
+        l.q_bath += self.integrator.heat;
+        l.q_limit += self.integrator.limit_heat;
         self.window_sum += p;
         self.window_n += 1;
         self.window_limited += self.integrator.limited;
         self.protocol.record_pressure(&mut self.pstate, p);
-        Ok(ev)
+        Ok(if level_ev == StepEvent::None {
+            ev
+        } else {
+            level_ev
+        })
     }
 
     pub fn energies(&self) -> Energies {
@@ -364,11 +471,10 @@ impl Simulation {
             e_total: e.potential() + ke,
             temperature: self.kinetic_temperature(),
             limited,
-            phase: match self.pstate.phase {
-                Phase::Compress => "compress",
-                Phase::Hold => "hold",
-                Phase::Finished => "finished",
-            },
+            phase: self.pstate.phase.name(),
+            w_wall: self.ledger.w_wall,
+            q_bath: self.ledger.q_bath,
+            q_limit: self.ledger.q_limit,
         }
     }
 
@@ -379,11 +485,60 @@ impl Simulation {
     }
 
     /// The error for a fault at the current step, with advice.
-    pub fn diverged(&self, fault: Fault) -> RunError {
+    pub fn diverged(&self, fault: impl Into<StepFault>) -> RunError {
+        let fault = fault.into();
+        let c = &self.cfg;
+        let dt = c.dynamics.dt.unwrap();
+        let advice = match &fault {
+            StepFault::Model(f) if c.pressure_control() => self.pressure_advice(f),
+            StepFault::Model(f) => self.speed_advice(f),
+            StepFault::Wall(WallFault::Collapsed { .. }) => format!(
+                "Lower the ramp's top level (wall.p_star_levels or wall.p_star_end) below what the sheet bears, or raise wall.damping (now {}) so that the wall does not overshoot.",
+                c.wall.damping.unwrap()
+            ),
+            StepFault::Wall(_) => format!(
+                "Raise wall.mass (now {}) or wall.damping (now {}), lower wall.speed (now {}, the wall's speed limit), or lower dynamics.dt (now {dt}).",
+                c.wall.mass.unwrap(), c.wall.damping.unwrap(), c.wall.speed.unwrap()
+            ),
+        };
+        RunError::Diverged {
+            step: self.sys.step,
+            time: self.time(),
+            r_wall: self.pstate.radius,
+            d1: self.d1(),
+            fault,
+            advice,
+        }
+    }
+
+    /// What to change when the model fails under a pressure-controlled wall.
+    fn pressure_advice(&self, fault: &Fault) -> String {
+        let c = &self.cfg;
+        let dt = c.dynamics.dt.unwrap();
+        let what = match fault {
+            Fault::Overlap { .. } => format!(
+                "Self-avoidance gave way: raise self_avoidance.epsilon (now {}) or lower the ramp's top level",
+                c.self_avoidance.epsilon.unwrap()
+            ),
+            Fault::Escaped { .. } => format!(
+                "A bead was pushed through the wall: raise wall.epsilon (now {}) or lower the ramp's top level",
+                c.wall.epsilon.unwrap()
+            ),
+            _ => format!("The integration became unstable: lower dynamics.dt (now {dt})"),
+        };
+        format!(
+            "{what}; a stiffer-damped wall (wall.damping, now {}) or a lower wall.speed (now {}, the wall's speed limit) makes level changes gentler.",
+            c.wall.damping.unwrap(),
+            c.wall.speed.unwrap()
+        )
+    }
+
+    /// What to change when the model fails under a speed-controlled wall.
+    fn speed_advice(&self, fault: &Fault) -> String {
         let c = &self.cfg;
         let dt = c.dynamics.dt.unwrap();
         let eps = c.self_avoidance.epsilon.unwrap();
-        let advice = match &fault {
+        match fault {
             Fault::Escaped { r, .. } if *r > self.pstate.radius + 1.0 => format!(
                 "The bead was thrown far out: the integration became unstable. Lower dynamics.dt (now {dt}) or wall.speed (now {}).",
                 c.wall.speed.unwrap()
@@ -400,14 +555,6 @@ impl Simulation {
                 "The integration became unstable. Lower dynamics.dt (now {dt}, stability estimate {:.5}) or wall.speed (now {}), or raise self_avoidance.epsilon (now {eps}).",
                 c.moduli().dt_max(), c.wall.speed.unwrap()
             ),
-        };
-        RunError::Diverged {
-            step: self.sys.step,
-            time: self.time(),
-            r_wall: self.pstate.radius,
-            d1: self.d1(),
-            fault,
-            advice,
         }
     }
 }
@@ -433,6 +580,8 @@ struct Outputs {
     dir: PathBuf,
     thermo: Table,
     holds: Table,
+    /// `levels.csv`, in pressure mode.
+    levels: Option<Table>,
 }
 
 impl Outputs {
@@ -501,6 +650,9 @@ pub fn find_state(dir: &Path, step: Option<u64>) -> Result<PathBuf, RunError> {
 fn checkpoint(sim: &Simulation, out: &mut Outputs, keep: usize) -> Result<PathBuf, RunError> {
     out.thermo.flush().map_err(io_err(out.thermo.path()))?;
     out.holds.flush().map_err(io_err(out.holds.path()))?;
+    if let Some(t) = &mut out.levels {
+        t.flush().map_err(io_err(t.path()))?;
+    }
     let path = out
         .checkpoint_dir()
         .join(format!("step_{:012}.ckpt", sim.sys.step));
@@ -538,7 +690,10 @@ pub fn run(cfg: &Config, dir: &Path, resume: bool, opts: &RunOptions) -> Result<
         let step = saved.step;
         resume_step = Some(step);
         let sim = Simulation::from_saved(&cfg, saved, &path)?;
-        for name in ["thermo.csv", "holds.csv"] {
+        // A thermo.csv of an older crumple gains the accounting columns (NaN in its rows).
+        let thermo = dir.join("thermo.csv");
+        upgrade_header(&thermo, &THERMO_COLUMNS).map_err(io_err(&thermo))?;
+        for name in ["thermo.csv", "holds.csv", "levels.csv"] {
             let p = dir.join(name);
             truncate_after(&p, "step", step).map_err(io_err(&p))?;
         }
@@ -556,6 +711,7 @@ pub fn run(cfg: &Config, dir: &Path, resume: bool, opts: &RunOptions) -> Result<
             for f in [
                 "thermo.csv",
                 "holds.csv",
+                "levels.csv",
                 "sheet.gsd",
                 "sheet.pvd",
                 "failed.state",
@@ -574,6 +730,13 @@ pub fn run(cfg: &Config, dir: &Path, resume: bool, opts: &RunOptions) -> Result<
     let mut out = Outputs {
         thermo: Table::open(&dir.join("thermo.csv")).map_err(io_err(&dir.join("thermo.csv")))?,
         holds: Table::open(&dir.join("holds.csv")).map_err(io_err(&dir.join("holds.csv")))?,
+        levels: match sim.protocol.pressure {
+            Some(_) => {
+                let p = dir.join("levels.csv");
+                Some(Table::open(&p).map_err(io_err(&p))?)
+            }
+            None => None,
+        },
         dir: dir.to_owned(),
     };
     let o = &sim.cfg.output;
@@ -596,8 +759,8 @@ pub fn run(cfg: &Config, dir: &Path, resume: bool, opts: &RunOptions) -> Result<
     )?;
     let max_steps = sim.protocol.max_steps;
     let p_target = match sim.protocol.stop {
-        Stop::PStar(p) => Some(p),
-        Stop::Radius(_) => None,
+        Some(Stop::PStar(p)) => Some(p),
+        _ => None,
     };
 
     if sim.sys.step == 0 {
@@ -656,6 +819,7 @@ pub fn run(cfg: &Config, dir: &Path, resume: bool, opts: &RunOptions) -> Result<
             }
         };
         let step = sim.sys.step;
+        let level_ended = matches!(ev, StepEvent::LevelEnded(_));
         match ev {
             StepEvent::HoldStarted(k) => {
                 bar.suspend(|| info!(stage = k, r_wall = sim.pstate.radius, step, "hold started"))
@@ -687,8 +851,61 @@ pub fn run(cfg: &Config, dir: &Path, resume: bool, opts: &RunOptions) -> Result<
                 };
                 out.holds.write(&row).map_err(io_err(out.holds.path()))?;
             }
-            StepEvent::Finished => done = true,
-            StepEvent::None => {}
+            StepEvent::LevelStarted(k) => bar.suspend(|| {
+                info!(
+                    level = k,
+                    r_wall = sim.pstate.radius,
+                    step,
+                    "the wall presses with the first target: level 0 started"
+                )
+            }),
+            StepEvent::LevelEnded(l) => {
+                let p_star = sim.p_star(l.pressure);
+                bar.suspend(|| {
+                    info!(
+                        level = l.level,
+                        p_star_target = l.p_star_target,
+                        p_star,
+                        r_mean = l.r_mean,
+                        capped = l.capped,
+                        "level ended"
+                    )
+                });
+                let e = sim.energies();
+                let (n, h) = (sim.sys.beads(), sim.cfg.h());
+                let pc = sim
+                    .protocol
+                    .pressure
+                    .as_ref()
+                    .expect("levels in pressure mode");
+                let row = LevelRow {
+                    level: l.level,
+                    step,
+                    p_star_target: l.p_star_target,
+                    pressure: l.pressure,
+                    p_star,
+                    r_mean: l.r_mean,
+                    d1_mean: d1_of(n, h, l.r_mean),
+                    r_wall: l.r_wall,
+                    d1: d1_of(n, h, l.r_wall),
+                    steps_held: l.steps,
+                    average_steps: pc.average_steps,
+                    capped: l.capped,
+                    ke_per_bead: sim.sys.kinetic_energy() / n as f64,
+                    e_stretch: e.e_stretch,
+                    e_bend: e.e_bend,
+                    e_wca: e.e_wca,
+                    e_wall: e.e_wall,
+                    e_barrier: e.e_barrier,
+                };
+                if let Some(t) = &mut out.levels {
+                    t.write(&row).map_err(io_err(t.path()))?;
+                }
+            }
+            StepEvent::Finished | StepEvent::None => {}
+        }
+        if sim.pstate.phase == Phase::Finished {
+            done = true;
         }
         if max_steps.is_some_and(|m| step >= m) {
             done = true;
@@ -705,7 +922,8 @@ pub fn run(cfg: &Config, dir: &Path, resume: bool, opts: &RunOptions) -> Result<
             ));
             out.thermo.write(&row).map_err(io_err(out.thermo.path()))?;
         }
-        if schedule.due(step, sim.d1()) || done {
+        // A snapshot at the end of every pressure level: the density analysis works from them.
+        if schedule.due(step, sim.d1()) || done || level_ended {
             snaps.write(&sim)?;
         }
         if step % checkpoint_every == 0 || done {

@@ -57,10 +57,17 @@ fn holds_record_the_relaxed_pressure_at_their_radius() {
     assert!(held[0] == 3000.0 && held[1] <= 4000.0, "{held:?}");
     // The wall stood still during the holds.
     let thermo = text.split("\n--holds--").next().unwrap();
+    let k = thermo
+        .lines()
+        .next()
+        .unwrap()
+        .split(',')
+        .position(|c| c == "phase")
+        .unwrap();
     let phases: Vec<&str> = thermo
         .lines()
         .skip(1)
-        .map(|l| l.rsplit(',').next().unwrap())
+        .map(|l| l.split(',').nth(k).unwrap())
         .collect();
     assert!(phases.contains(&"hold") && phases.last() == Some(&"finished"));
 }

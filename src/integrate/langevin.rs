@@ -25,6 +25,27 @@
 //! letting stiff contacts blow the integration up. Every step reports how many beads it slowed
 //! (`thermo.csv` column `limited`), so no run is silently altered.
 //!
+//! **Heat.** The velocity update factors into a kick, a friction-and-noise step and a kick:
+//! v½ = v + (dt/2)f, v′ = a·v½ + b·β, v_{n+1} = v′ + (dt/2)f′, and the positions move by
+//! x_{n+1} − x_n = dt·v̄ with v̄ = (v½ + v′)/2 = b(v + (dt/2)f + β/2). Since
+//! v′ − v½ = −γ·dt·v̄ + β exactly (a Crank–Nicolson friction step), the kinetic energy the
+//! middle step takes out of a bead is, exactly,
+//!
+//! q = ½|v½|² − ½|v′|² = γ·dt·|v̄|² − β·v̄,
+//!
+//! friction minus the noise's input. crumple sums it over beads and steps as the heat given to
+//! the bath (`q_bath` in thermo.csv; 0 at γ = 0). With it the energy balance
+//! ΔE + q_bath = W (W the work of the moving wall, see `run.rs`) holds up to velocity Verlet's own
+//! error: the kicks' kinetic change against the trapezoid work −½(f + f′)·Δx differs by
+//! (dt²/8)(|f′|² − |f|²), which telescopes, plus O(dt³) per step, so the mismatch over a run is
+//! O(dt²) (`tests/energy_balance.rs` measures it). At T > 0 the stationary mean of q is zero
+//! exactly for harmonic modes (⟨|v̄|²⟩ = 3bT per bead, the 2GJ identity above).
+//!
+//! The displacement limit scales v′ by s < 1: the kinetic energy it removes, ½(1 − s²)|v′|², is
+//! summed separately (`q_limit`). The balance is then only approximate, because the kicks were
+//! computed for the full displacement: the error of a limited bead-step is of the order of
+//! (dt/2)·f·(1 − s)·v̄, comparable to what the limiter removes (docs/validation.md).
+//!
 //! The noise is drawn per bead per step from the counter-based generator keyed by
 //! (seed, step, bead) and is uniform with the right variance, √12·U(−1/2, 1/2), as in LAMMPS'
 //! `fix langevin`: the second moments, which set temperatures, are those of Gaussian noise.
@@ -33,6 +54,15 @@ use crate::par::CHUNK;
 use crate::rng::Noise;
 use crate::Vec3;
 use rayon::prelude::*;
+
+/// Per-chunk sums of one step: ½Σ|u|²·2, limited beads, heat, limiter heat.
+#[derive(Debug, Clone, Copy, Default)]
+struct Partial {
+    u2: f64,
+    limited: u64,
+    heat: f64,
+    limit_heat: f64,
+}
 
 #[derive(Debug, Clone)]
 pub struct Langevin {
@@ -46,7 +76,12 @@ pub struct Langevin {
     pub half_step_kinetic: f64,
     /// Beads slowed by the displacement limit in the last step.
     pub limited: u64,
-    partial: Vec<(f64, u64)>,
+    /// Energy the friction and noise took out of the beads in the last step,
+    /// Σ(γ·dt·|v̄|² − β·v̄) (module doc).
+    pub heat: f64,
+    /// Kinetic energy the displacement limit removed in the last step, Σ½(1 − s²)|v′|².
+    pub limit_heat: f64,
+    partial: Vec<Partial>,
 }
 
 impl Langevin {
@@ -59,6 +94,8 @@ impl Langevin {
             max_step,
             half_step_kinetic: 0.0,
             limited: 0,
+            heat: 0.0,
+            limit_heat: 0.0,
             partial: Vec::new(),
         }
     }
@@ -80,7 +117,10 @@ impl Langevin {
         let u_scale = 1.0 / (b * dt * dt);
         let max2 = self.max_step * self.max_step;
         let max_step = self.max_step;
-        self.partial.resize(x.len().div_ceil(CHUNK), (0.0, 0));
+        let gdt = self.gamma * dt;
+        let inv_dt = 1.0 / dt;
+        self.partial
+            .resize(x.len().div_ceil(CHUNK), Partial::default());
         x.par_chunks_mut(CHUNK)
             .zip(v.par_chunks_mut(CHUNK))
             .zip(f.par_chunks(CHUNK))
@@ -88,8 +128,7 @@ impl Langevin {
             .enumerate()
             .for_each(|(c, (((xc, vc), fc), part))| {
                 let mut g = thermal.then(|| noise.at(step + 1, c * CHUNK));
-                let mut u2 = 0.0;
-                let mut limited = 0;
+                let mut p = Partial::default();
                 for ((xi, vi), fi) in xc.iter_mut().zip(vc.iter_mut()).zip(fc) {
                     let beta = match g.as_mut() {
                         Some(g) => {
@@ -100,20 +139,30 @@ impl Langevin {
                     };
                     let mut dx = (*vi * dt + *fi * (0.5 * dt * dt) + beta * (0.5 * dt)) * b;
                     *vi = *vi * a + *fi * (0.5 * dt * a) + beta * b;
+                    // v̄ = Δx/dt: the friction step's mean velocity (module doc).
+                    let vbar = dx * inv_dt;
+                    p.heat += gdt * vbar.length_squared() - beta.dot(vbar);
                     let d2 = dx.length_squared();
                     if d2 > max2 {
                         let s = max_step / d2.sqrt();
+                        // The kinetic energy removed, less what the first kick gave for the
+                        // cut-off half of the displacement (module doc).
+                        p.limit_heat += 0.5 * (1.0 - s * s) * vi.length_squared()
+                            - 0.5 * (1.0 - s) * fi.dot(dx);
                         dx *= s;
                         *vi *= s;
-                        limited += 1;
+                        p.limited += 1;
                     }
                     *xi += dx;
-                    u2 += dx.length_squared();
+                    p.u2 += dx.length_squared();
                 }
-                *part = (u2 * u_scale, limited);
+                p.u2 *= u_scale;
+                *part = p;
             });
-        self.half_step_kinetic = 0.5 * self.partial.iter().map(|p| p.0).sum::<f64>();
-        self.limited = self.partial.iter().map(|p| p.1).sum();
+        self.half_step_kinetic = 0.5 * self.partial.iter().map(|p| p.u2).sum::<f64>();
+        self.limited = self.partial.iter().map(|p| p.limited).sum();
+        self.heat = self.partial.iter().map(|p| p.heat).sum();
+        self.limit_heat = self.partial.iter().map(|p| p.limit_heat).sum();
     }
 
     /// The closing velocity update with the forces of the new positions.
@@ -123,5 +172,87 @@ impl Langevin {
             .with_min_len(CHUNK)
             .zip(f.par_iter())
             .for_each(|(vi, fi)| *vi += *fi * h);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Harmonic beads (f = −k·x) under GJF: returns (E_n − E_0 + Σq, Σ γ·dt·|v̄|²) after `steps`.
+    fn harmonic_balance(dt: f64, gamma: f64, temperature: f64, steps: usize) -> (f64, f64) {
+        let k = 4.0;
+        let n = 64;
+        let mut x: Vec<Vec3> = (0..n)
+            .map(|i| Vec3::new(1.0, 0.3 * i as f64 / n as f64, -0.5))
+            .collect();
+        let mut v = vec![Vec3::new(0.0, 0.5, 0.2); n];
+        let force = |x: &[Vec3], f: &mut Vec<Vec3>| {
+            f.clear();
+            f.extend(x.iter().map(|p| *p * -k));
+        };
+        let energy = |x: &[Vec3], v: &[Vec3]| -> f64 {
+            x.iter()
+                .zip(v)
+                .map(|(p, u)| 0.5 * k * p.length_squared() + 0.5 * u.length_squared())
+                .sum()
+        };
+        let mut f = Vec::new();
+        force(&x, &mut f);
+        let mut lv = Langevin::new(dt, gamma, temperature, Noise::new(5), f64::INFINITY);
+        let e0 = energy(&x, &v);
+        let (mut q, mut gross) = (0.0, 0.0);
+        for s in 0..steps {
+            let x0 = x.clone();
+            lv.first_half(&mut x, &mut v, &f, s as u64);
+            force(&x, &mut f);
+            lv.second_half(&mut v, &f);
+            q += lv.heat;
+            gross += x
+                .iter()
+                .zip(&x0)
+                .map(|(a, b)| gamma * dt * ((*a - *b) / dt).length_squared())
+                .sum::<f64>();
+        }
+        (energy(&x, &v) - e0 + q, gross)
+    }
+
+    /// At T = 0 the heat accounts for the energy lost to O(dt²): the mismatch falls by ~4 per
+    /// halving of dt (for the same physical time).
+    #[test]
+    fn heat_closes_the_energy_balance_to_dt_squared() {
+        let (m1, g1) = harmonic_balance(0.02, 0.5, 0.0, 500);
+        let (m2, _) = harmonic_balance(0.01, 0.5, 0.0, 1000);
+        let (m4, _) = harmonic_balance(0.005, 0.5, 0.0, 2000);
+        assert!(g1 > 1.0, "nothing was dissipated: {g1}");
+        assert!(m1.abs() < 1e-2 * g1, "mismatch {m1} of {g1}");
+        let (r1, r2) = (m1 / m2, m2 / m4);
+        eprintln!("harmonic GJF balance: mismatch {m1:.3e}, {m2:.3e}, {m4:.3e} of heat {g1:.3e}");
+        assert!(
+            (3.5..4.5).contains(&r1) && (3.5..4.5).contains(&r2),
+            "mismatch {m1:e}, {m2:e}, {m4:e}: ratios {r1}, {r2}"
+        );
+    }
+
+    /// At T > 0 friction and noise cancel on average: over a long run the net heat is a small
+    /// fraction of the friction alone, and the balance still closes.
+    #[test]
+    fn thermal_heat_averages_out() {
+        let (mismatch, gross) = harmonic_balance(0.02, 1.0, 0.5, 20_000);
+        eprintln!("thermal: net mismatch {mismatch:.3e}, friction {gross:.3e}");
+        assert!(gross > 100.0, "{gross}");
+        assert!(mismatch.abs() < 1e-2 * gross, "{mismatch} of {gross}");
+    }
+
+    /// Without friction there is no heat, bit for bit.
+    #[test]
+    fn no_heat_without_friction() {
+        let mut x = vec![Vec3::new(1.0, 2.0, 3.0); 10];
+        let mut v = vec![Vec3::new(0.1, -0.2, 0.3); 10];
+        let f = vec![Vec3::new(-1.0, 0.5, 0.0); 10];
+        let mut lv = Langevin::new(0.01, 0.0, 1.0, Noise::new(1), f64::INFINITY);
+        lv.first_half(&mut x, &mut v, &f, 0);
+        assert_eq!(lv.heat, 0.0);
+        assert_eq!(lv.limit_heat, 0.0);
     }
 }

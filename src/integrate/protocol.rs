@@ -1,11 +1,32 @@
-//! The compression protocol: the wall shrinks at constant speed from its start radius, stops at
+//! The compression protocol, in one of two modes (`wall.control`).
+//!
+//! **Speed** (the default): the wall shrinks at constant speed from its start radius, stops at
 //! listed hold radii to relax (for a number of steps, or until the kinetic energy per bead falls
 //! below a tolerance) recording the relaxed pressure, and ends at the stop condition.
 //!
-//! The protocol is a small state machine, advanced once per step after the position update; its
-//! state is part of every checkpoint.
+//! **Pressure**: the wall radius is a dynamical variable with mass M and damping rate Γ,
+//!
+//! M·R̈ = 4πR²(P_wall − P_target) − M·Γ·Ṙ,
+//!
+//! P_wall the pressure of the beads on the wall (`energy::wall`), P_target stepped through a ramp
+//! of levels. R is integrated with the step's dt by the same GJF scheme as the beads (at T = 0,
+//! so deterministic): R_{n+1} = R_n + b·dt·Ṙ_n + (b·dt²/2M)·F_n before the forces,
+//! Ṙ_{n+1} = a·Ṙ_n + (dt/2M)(a·F_n + F_{n+1}) after them, F = 4πR²(P_wall − P_target) and
+//! a, b the GJF coefficients of Γ. The wall never moves more than `wall.speed`·dt in a step (as
+//! the displacement limit of the beads; counted per level as `capped`): a guard for the approach,
+//! when the wall does not yet touch the sheet, and for the first steps after a level change.
+//!
+//! The run starts in an *approach*: the wall moves in under the first target until the wall
+//! pressure first reaches it; then level 0 starts. Each level lasts `wall.level_steps` steps; its
+//! relaxed pressure and radius are the means over its last `wall.level_average_steps` steps.
+//! After the last level the run is finished. A wall that falls to the radius where D1 = 1, or is
+//! pushed out beyond its start radius, stops the run with a [`WallFault`].
+//!
+//! The protocol is a small state machine, advanced once per step; its state (the wall's radius
+//! and velocity included) is part of every checkpoint.
 
-use crate::config::{Config, Stop};
+use crate::config::{Config, Stop, WallControl};
+use std::f64::consts::PI;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Hold {
@@ -20,6 +41,23 @@ pub enum Phase {
     Compress,
     Hold,
     Finished,
+    /// Pressure mode: moving in under the first target, before the wall first presses with it.
+    Approach,
+    /// Pressure mode: at a pressure level.
+    Level,
+}
+
+impl Phase {
+    /// The name in thermo.csv's `phase` column.
+    pub fn name(self) -> &'static str {
+        match self {
+            Phase::Compress => "compress",
+            Phase::Hold => "hold",
+            Phase::Finished => "finished",
+            Phase::Approach => "approach",
+            Phase::Level => "level",
+        }
+    }
 }
 
 /// Everything about the protocol that changes during a run (saved in checkpoints).
@@ -27,14 +65,22 @@ pub enum Phase {
 pub struct ProtocolState {
     pub radius: f64,
     pub phase: Phase,
-    /// Index of the next (or current, in a hold) hold stage.
+    /// Index of the next (or current, in a hold) hold stage; in pressure mode the level.
     pub stage: usize,
-    /// Steps spent in the current hold.
+    /// Steps spent in the current hold or level.
     pub held: u64,
-    /// Pressure sums of the current and previous averaging block of the hold.
+    /// Pressure sums of the current and previous averaging block of the hold; in pressure mode
+    /// the sum and count over the level's averaging window.
     pub block_sum: f64,
     pub block_n: u64,
     pub last_block_mean: Option<f64>,
+    /// Pressure mode: the wall's velocity dR/dt (0 in speed mode).
+    pub velocity: f64,
+    /// Pressure mode: Σ R over the level's averaging window.
+    pub r_sum: f64,
+    /// Pressure mode: steps of the current level (or the approach) in which the wall's speed was
+    /// capped at `wall.speed`.
+    pub capped: u64,
 }
 
 /// The relaxed state at the end of a hold.
@@ -46,6 +92,25 @@ pub struct HoldResult {
     pub pressure: f64,
 }
 
+/// The relaxed state at the end of a pressure level.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LevelResult {
+    pub level: usize,
+    /// The level's target, P* and absolute.
+    pub p_star_target: f64,
+    pub target: f64,
+    pub steps: u64,
+    /// Mean wall pressure and radius over the level's averaging window.
+    pub pressure: f64,
+    pub r_mean: f64,
+    /// The radius at the level's last step.
+    pub r_wall: f64,
+    /// Steps of the level in which the wall's speed was capped.
+    pub capped: u64,
+    /// Whether this was the ramp's last level (the run is then finished).
+    pub last: bool,
+}
+
 /// What happened in one step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum StepEvent {
@@ -53,20 +118,112 @@ pub enum StepEvent {
     HoldStarted(usize),
     HoldEnded(HoldResult),
     Finished,
+    LevelStarted(usize),
+    LevelEnded(LevelResult),
+}
+
+/// A pressure-controlled wall that left its allowed range.
+#[derive(Debug, Clone, PartialEq)]
+pub enum WallFault {
+    /// The wall fell to (or below) the radius at which D1 = 1.
+    Collapsed {
+        r: f64,
+        r_min: f64,
+        level: usize,
+        p_star: f64,
+    },
+    /// The wall was pushed out beyond its start radius.
+    Expanded {
+        r: f64,
+        r_max: f64,
+        level: usize,
+        p_star: f64,
+    },
+    /// The wall's radius or velocity is not finite.
+    NonFinite { level: usize },
+}
+
+impl std::fmt::Display for WallFault {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            WallFault::Collapsed { r, r_min, level, p_star } => write!(
+                f,
+                "the pressure-controlled wall fell to R = {r:.4}, at or below R = {r_min:.4} where D1 = 1, at level {level} (P* = {p_star}): the sheet did not hold the target pressure"
+            ),
+            WallFault::Expanded { r, r_max, level, p_star } => write!(
+                f,
+                "the pressure-controlled wall was pushed out to R = {r:.4}, beyond its start radius {r_max:.4}, at level {level} (P* = {p_star}): the sheet sprang back and threw the wall off"
+            ),
+            WallFault::NonFinite { level } => write!(
+                f,
+                "the pressure-controlled wall's radius became non-finite at level {level}"
+            ),
+        }
+    }
+}
+
+/// The pressure-controlled wall of `wall.control = "pressure"` (module doc).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PressureControl {
+    /// Wall mass M and damping rate Γ.
+    pub mass: f64,
+    pub damping: f64,
+    /// The ramp's targets as P* and as pressures, ascending.
+    pub p_star: Vec<f64>,
+    pub targets: Vec<f64>,
+    pub level_steps: u64,
+    pub average_steps: u64,
+    /// The radius at which D1 = 1 and the start radius: the wall must stay in between.
+    pub r_min: f64,
+    pub r_max: f64,
+}
+
+impl PressureControl {
+    /// The GJF coefficients (a, b) of the wall's damping at time step dt.
+    fn coefficients(&self, dt: f64) -> (f64, f64) {
+        let g = 0.5 * self.damping * dt;
+        ((1.0 - g) / (1.0 + g), 1.0 / (1.0 + g))
+    }
+
+    /// The net force 4πR²(P_wall − P_target) on the wall at level `level`, from the beads'
+    /// total normal force 4πR²·P_wall.
+    fn force(&self, level: usize, r: f64, normal_force: f64) -> f64 {
+        normal_force - 4.0 * PI * r * r * self.targets[level]
+    }
 }
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct Protocol {
+    /// Speed mode: dR/dt of the compression. Pressure mode: the cap on |dR/dt|.
     pub speed: f64,
     pub dt: f64,
     pub holds: Vec<Hold>,
-    pub stop: Stop,
+    /// The stop condition (none: a pressure ramp ends with its last level).
+    pub stop: Option<Stop>,
     pub max_steps: Option<u64>,
+    /// The pressure-controlled wall (`None`: speed mode).
+    pub pressure: Option<PressureControl>,
 }
 
 impl Protocol {
     pub fn from_config(c: &Config) -> Self {
+        let w = &c.wall;
+        let pressure = (w.control == Some(WallControl::Pressure)).then(|| {
+            let n = crate::config::bead_count(c.sheet.r0, c.h());
+            let p_star = w.p_star_levels.clone().unwrap();
+            PressureControl {
+                mass: w.mass.unwrap(),
+                damping: w.damping.unwrap(),
+                targets: p_star.iter().map(|&p| c.pressure_of_p_star(p)).collect(),
+                p_star,
+                level_steps: w.level_steps.unwrap(),
+                average_steps: w.level_average_steps.unwrap(),
+                r_min: crate::config::radius_for_d1(n, c.h(), 1.0),
+                r_max: w.r_start.unwrap(),
+            }
+        });
         Protocol {
+            pressure,
             speed: c.wall.speed.unwrap(),
             dt: c.dynamics.dt.unwrap(),
             holds: c
@@ -79,7 +236,7 @@ impl Protocol {
                     average_steps: h.average_steps.unwrap(),
                 })
                 .collect(),
-            stop: c.stop(),
+            stop: c.stop_condition(),
             max_steps: c.stop.max_steps,
         }
     }
@@ -87,13 +244,139 @@ impl Protocol {
     pub fn initial(&self, r_start: f64) -> ProtocolState {
         ProtocolState {
             radius: r_start,
-            phase: Phase::Compress,
+            phase: if self.pressure.is_some() {
+                Phase::Approach
+            } else {
+                Phase::Compress
+            },
             stage: 0,
             held: 0,
             block_sum: 0.0,
             block_n: 0,
             last_block_mean: None,
+            velocity: 0.0,
+            r_sum: 0.0,
+            capped: 0,
         }
+    }
+
+    /// Pressure mode, before the force evaluation of the step: moves the wall from R_n to
+    /// R_{n+1} and takes the first half of its velocity update, with `normal_force` the beads'
+    /// total normal force on the wall at step n. Does nothing in speed mode or when finished.
+    pub fn drift_wall(&self, s: &mut ProtocolState, normal_force: f64) -> Result<(), WallFault> {
+        let Some(pc) = &self.pressure else {
+            return Ok(());
+        };
+        if !matches!(s.phase, Phase::Approach | Phase::Level) {
+            return Ok(());
+        }
+        let dt = self.dt;
+        let (a, b) = pc.coefficients(dt);
+        let level = s.stage;
+        let acc = pc.force(level, s.radius, normal_force) / pc.mass;
+        let mut dr = b * dt * (s.velocity + 0.5 * dt * acc);
+        s.velocity = a * s.velocity + 0.5 * dt * a * acc;
+        let lim = self.speed * dt;
+        if dr.abs() > lim {
+            let scale = lim / dr.abs();
+            dr *= scale;
+            s.velocity *= scale;
+            s.capped += 1;
+        }
+        let r = s.radius + dr;
+        let p_star = pc.p_star[level];
+        if !(r.is_finite() && s.velocity.is_finite()) {
+            return Err(WallFault::NonFinite { level });
+        }
+        if r <= pc.r_min {
+            return Err(WallFault::Collapsed {
+                r,
+                r_min: pc.r_min,
+                level,
+                p_star,
+            });
+        }
+        if r > pc.r_max {
+            return Err(WallFault::Expanded {
+                r,
+                r_max: pc.r_max,
+                level,
+                p_star,
+            });
+        }
+        s.radius = r;
+        Ok(())
+    }
+
+    /// Pressure mode, after the force evaluation: the second half of the wall's velocity update
+    /// with the new wall pressure `p` (normal force `normal_force`), then the level bookkeeping
+    /// (start of level 0, averaging, end of a level, stop radius).
+    pub fn kick_wall(&self, s: &mut ProtocolState, p: f64, normal_force: f64) -> StepEvent {
+        let Some(pc) = &self.pressure else {
+            return StepEvent::None;
+        };
+        if !matches!(s.phase, Phase::Approach | Phase::Level) {
+            return StepEvent::None;
+        }
+        let acc = pc.force(s.stage, s.radius, normal_force) / pc.mass;
+        s.velocity += 0.5 * self.dt * acc;
+        let mut event = StepEvent::None;
+        match s.phase {
+            Phase::Approach => {
+                if p >= pc.targets[0] {
+                    s.phase = Phase::Level;
+                    Self::reset_level(s);
+                    event = StepEvent::LevelStarted(0);
+                }
+            }
+            _ => {
+                s.held += 1;
+                if s.held > pc.level_steps - pc.average_steps {
+                    s.block_sum += p;
+                    s.r_sum += s.radius;
+                    s.block_n += 1;
+                }
+                if s.held >= pc.level_steps {
+                    let level = s.stage;
+                    let n = s.block_n as f64;
+                    let last = level + 1 == pc.targets.len();
+                    event = StepEvent::LevelEnded(LevelResult {
+                        level,
+                        p_star_target: pc.p_star[level],
+                        target: pc.targets[level],
+                        steps: s.held,
+                        pressure: s.block_sum / n,
+                        r_mean: s.r_sum / n,
+                        r_wall: s.radius,
+                        capped: s.capped,
+                        last,
+                    });
+                    // After the last level `stage` is one past the end: the ramp is done.
+                    s.stage += 1;
+                    Self::reset_level(s);
+                    if last {
+                        s.phase = Phase::Finished;
+                    }
+                }
+            }
+        }
+        if let Some(Stop::Radius(rs)) = self.stop {
+            if s.radius <= rs && s.phase != Phase::Finished {
+                s.phase = Phase::Finished;
+                if event == StepEvent::None {
+                    event = StepEvent::Finished;
+                }
+            }
+        }
+        event
+    }
+
+    fn reset_level(s: &mut ProtocolState) {
+        s.held = 0;
+        s.block_sum = 0.0;
+        s.block_n = 0;
+        s.r_sum = 0.0;
+        s.capped = 0;
     }
 
     /// Moves the wall for the step that ends at `step` (after the position update).
@@ -115,7 +398,7 @@ impl Protocol {
                         return StepEvent::HoldStarted(s.stage);
                     }
                 }
-                if let Stop::Radius(rs) = self.stop {
+                if let Some(Stop::Radius(rs)) = self.stop {
                     if r <= rs {
                         r = rs;
                         s.phase = Phase::Finished;
@@ -143,6 +426,8 @@ impl Protocol {
                 }
                 StepEvent::None
             }
+            // Pressure mode moves the wall in `drift_wall` and `kick_wall`.
+            Phase::Approach | Phase::Level => StepEvent::None,
         }
     }
 
@@ -171,14 +456,16 @@ impl Protocol {
         }
     }
 
-    /// An estimate of the total number of steps, when the stop is a radius.
+    /// An estimate of the total number of steps: when the stop is a radius (speed mode), or the
+    /// ramp's levels (pressure mode, without the approach).
     pub fn estimated_steps(&self, r_start: f64) -> Option<u64> {
         let hold_steps: u64 = self.holds.iter().map(|h| h.steps).sum();
-        let by_radius = match self.stop {
-            Stop::Radius(r) => {
+        let by_radius = match (&self.pressure, self.stop) {
+            (Some(pc), _) => Some(pc.level_steps * pc.targets.len() as u64),
+            (None, Some(Stop::Radius(r))) => {
                 Some(((r_start - r) / (self.speed * self.dt)).ceil() as u64 + hold_steps)
             }
-            Stop::PStar(_) => None,
+            (None, _) => None,
         };
         match (by_radius, self.max_steps) {
             (Some(a), Some(m)) => Some(a.min(m)),
@@ -203,8 +490,9 @@ mod tests {
                 ke_tol: None,
                 average_steps: 2,
             }],
-            stop: Stop::Radius(8.0),
+            stop: Some(Stop::Radius(8.0)),
             max_steps: None,
+            pressure: None,
         };
         let mut s = p.initial(10.0);
         let mut events = Vec::new();
@@ -230,5 +518,133 @@ mod tests {
         }
         assert_eq!(events[2], (21, StepEvent::Finished));
         assert!((s.radius - 8.0).abs() < 1e-12);
+    }
+}
+
+#[cfg(test)]
+mod pressure_tests {
+    use super::*;
+
+    /// A pressure protocol of two levels on a model "ball": the beads' normal force on the wall
+    /// is K·(R_c − R) inside the contact radius R_c, zero outside.
+    fn protocol(targets: Vec<f64>, stop: Option<Stop>) -> Protocol {
+        Protocol {
+            speed: 0.5,
+            dt: 0.01,
+            holds: vec![],
+            stop,
+            max_steps: None,
+            pressure: Some(PressureControl {
+                mass: 10.0,
+                damping: 20.0,
+                p_star: targets.iter().map(|t| t / 100.0).collect(),
+                targets,
+                level_steps: 4000,
+                average_steps: 1000,
+                r_min: 1.0,
+                r_max: 12.0,
+            }),
+        }
+    }
+
+    fn ball(r: f64) -> f64 {
+        let (k, rc) = (1.0e4, 8.0);
+        if r < rc {
+            k * (rc - r)
+        } else {
+            0.0
+        }
+    }
+
+    /// Runs until finished; returns the events with their steps, and the trajectory of R.
+    fn run(p: &Protocol) -> (Vec<(u64, StepEvent)>, Vec<f64>) {
+        let mut s = p.initial(10.0);
+        let mut events = Vec::new();
+        let mut rs = vec![s.radius];
+        for step in 1..100_000 {
+            let f0 = ball(s.radius);
+            p.drift_wall(&mut s, f0).unwrap();
+            let (f, r) = (ball(s.radius), s.radius);
+            let e = p.kick_wall(&mut s, f / (4.0 * PI * r * r), f);
+            rs.push(s.radius);
+            if e != StepEvent::None {
+                events.push((step, e));
+            }
+            if s.phase == Phase::Finished {
+                break;
+            }
+        }
+        (events, rs)
+    }
+
+    /// The wall approaches at its speed limit, stops where the ball's pressure is the target,
+    /// holds it at each level, and moves in between levels.
+    #[test]
+    fn levels_reach_their_equilibrium_radius() {
+        let p = protocol(vec![100.0, 300.0], None);
+        let (events, rs) = run(&p);
+        // The approach is capped: the first steps move by exactly speed·dt.
+        assert!((rs[0] - rs[1] - 0.5 * 0.01).abs() < 1e-12);
+        assert!(matches!(events[0], (_, StepEvent::LevelStarted(0))));
+        let ends: Vec<LevelResult> = events
+            .iter()
+            .filter_map(|(_, e)| match e {
+                StepEvent::LevelEnded(l) => Some(*l),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(ends.len(), 2);
+        assert!(ends[1].last && !ends[0].last);
+        // The start of level 0 plus 4000 steps, then 4000 more.
+        let start = events[0].0;
+        assert_eq!(events[1].0, start + 4000);
+        assert_eq!(events[2].0, start + 8000);
+        for l in &ends {
+            // Equilibrium: K(R_c − R) = 4πR²·P_t.
+            let mut r = 8.0;
+            for _ in 0..100 {
+                let g = 1.0e4 * (8.0 - r) - 4.0 * PI * r * r * l.target;
+                let dg = -1.0e4 - 8.0 * PI * r * l.target;
+                r -= g / dg;
+            }
+            assert!((l.r_mean - r).abs() < 1e-6, "{} vs {r}", l.r_mean);
+            assert!((l.pressure / l.target - 1.0).abs() < 1e-6, "{l:?}");
+            assert_eq!(l.steps, 4000);
+        }
+        assert!(ends[1].r_mean < ends[0].r_mean);
+    }
+
+    /// A stop radius ends the ramp early.
+    #[test]
+    fn a_stop_radius_ends_the_ramp() {
+        let p = protocol(vec![100.0, 300.0, 1000.0], Some(Stop::Radius(7.9)));
+        let (events, rs) = run(&p);
+        assert_eq!(events.last().unwrap().1, StepEvent::Finished);
+        assert!(*rs.last().unwrap() <= 7.9 && rs[rs.len() - 2] > 7.9);
+    }
+
+    #[test]
+    fn a_wall_out_of_range_is_a_fault() {
+        let p = protocol(vec![100.0], None);
+        // Pushed far in, beyond D1 = 1: at r_min = 1 with the target pulling and no ball.
+        let mut s = p.initial(1.001);
+        s.phase = Phase::Level;
+        s.velocity = -0.4;
+        assert!(matches!(
+            p.drift_wall(&mut s, 0.0),
+            Err(WallFault::Collapsed { level: 0, .. })
+        ));
+        // Thrown out beyond the start radius by a huge force.
+        let mut s = p.initial(11.999);
+        s.velocity = 0.4;
+        assert!(matches!(
+            p.drift_wall(&mut s, 1e9),
+            Err(WallFault::Expanded { .. })
+        ));
+        let mut s = p.initial(5.0);
+        assert!(matches!(
+            p.drift_wall(&mut s, f64::NAN),
+            Err(WallFault::NonFinite { .. })
+        ));
     }
 }

@@ -1,25 +1,35 @@
 //! The crumple state file: one binary format for checkpoints and snapshots.
 //!
-//! Layout (version 2, all little-endian):
+//! Layout (version 3, all little-endian):
 //!
 //! | bytes | content |
 //! |---|---|
 //! | 8 | magic `CRUMPLE\0` |
-//! | 4 | version (u32) = 2 |
+//! | 4 | version (u32) = 3 |
 //! | 4 | kind (u32): 0 checkpoint, 1 snapshot |
 //! | 32 | SHA-256 of the physics part of the resolved config |
 //! | 8 | step (u64) |
 //! | 8 | N beads (u64) |
 //! | 8 | M plastic hinges (u64; 0 for an elastic sheet) |
 //! | 8 | wall radius (f64) |
-//! | 4 + 4 | protocol phase (u32: 0 compress, 1 hold, 2 finished), stage (u32) |
+//! | 4 + 4 | protocol phase (u32: 0 compress, 1 hold, 2 finished, 3 approach, 4 level), stage (u32: hold or level index) |
 //! | 8 + 8 + 8 + 8 | steps held (u64), block pressure sum (f64), block count (u64), last block mean (f64, NaN if none) |
 //! | 8 + 8 | thermo window: pressure sum (f64), steps (u64) |
 //! | 24·N | positions x, y, z (f64) in bead order |
 //! | 24·N | velocities |
 //! | 8·M | plastic rest angles θ_p (f64), hinge order of the topology |
 //! | 8·M | current yield angles φ_c (f64) |
+//! | 8 + 8 + 8 | pressure-controlled wall: velocity dR/dt (f64), radius sum of the level's averaging window (f64), capped steps of the level (u64); 0 in speed mode |
+//! | 8 | bead-steps slowed by the displacement limit in the thermo window (u64) |
+//! | 8 + 8 + 8 | energy accounting since step 0: w_wall, q_bath, q_limit (f64; NaN: unknown) |
 //! | 32 | SHA-256 of everything above |
+//!
+//! The fields new in version 3 follow the plastic state, so the positions stay at byte 136.
+//! **Version 2** files (the layout without those 56 bytes, speed-controlled walls only) are
+//! read too: the wall velocity, the level sums and the window's limited count read as 0, and
+//! the energy accounting as NaN — the work and heat before the resume are unknown, so the
+//! `w_wall`, `q_bath`, `q_limit` columns of a run resumed from a version-2 checkpoint stay NaN
+//! (NaN + x = NaN) rather than silently counting from the resume.
 //!
 //! There is no random-generator state to store: the Langevin noise is counter-based, keyed by
 //! (seed, step, bead) (`crate::rng`), so the step is the generator's counter and the seed is part
@@ -28,15 +38,22 @@
 //! From numpy: `np.frombuffer(b, '<f8', count=3*N, offset=136).reshape(N, 3)` are the positions.
 
 use crate::integrate::{Phase, ProtocolState};
+use crate::run::EnergyLedger;
 use crate::Vec3;
 use sha2::{Digest, Sha256};
 use std::path::Path;
 
 pub const MAGIC: &[u8; 8] = b"CRUMPLE\0";
-/// 2: hinges in strip-block order (version 1 files list θ_p in the older colour order).
-pub const VERSION: u32 = 2;
+/// 3: the pressure-controlled wall's state, the energy accounting and the window's limited
+/// count after the plastic state. 2: hinges in strip-block order (version 1 files list θ_p in
+/// the older colour order).
+pub const VERSION: u32 = 3;
+/// The older version still read.
+pub const VERSION_2: u32 = 2;
 /// Byte offset of the positions.
 pub const HEADER_BYTES: usize = 136;
+/// Bytes of the version-3 fields after the plastic state.
+pub const TRAILER_BYTES: usize = 56;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Kind {
@@ -52,6 +69,10 @@ pub struct SavedState {
     pub protocol: ProtocolState,
     pub window_sum: f64,
     pub window_n: u64,
+    /// Bead-steps slowed by the displacement limit since the last thermo row.
+    pub window_limited: u64,
+    /// Work and heat since step 0 (NaN when read from a version-2 file).
+    pub ledger: EnergyLedger,
     pub x: Vec<Vec3>,
     pub v: Vec<Vec3>,
     pub theta_p: Vec<f64>,
@@ -67,7 +88,9 @@ pub enum StateError {
     },
     #[error("{path}: not a crumple state file (bad magic)")]
     Magic { path: String },
-    #[error("{path}: state file version {found}, this crumple reads version {VERSION}")]
+    #[error(
+        "{path}: state file version {found}, this crumple reads versions {VERSION_2} and {VERSION}"
+    )]
     Version { path: String, found: u32 },
     #[error("{path}: truncated or corrupt (size or checksum mismatch)")]
     Corrupt { path: String },
@@ -108,7 +131,9 @@ impl SavedState {
     pub fn to_bytes(&self) -> Vec<u8> {
         let n = self.x.len();
         let m = self.theta_p.len();
-        let mut w = W(Vec::with_capacity(HEADER_BYTES + 48 * n + 16 * m + 32));
+        let mut w = W(Vec::with_capacity(
+            HEADER_BYTES + 48 * n + 16 * m + TRAILER_BYTES + 32,
+        ));
         w.0.extend_from_slice(MAGIC);
         w.u32(VERSION);
         w.u32(match self.kind {
@@ -125,6 +150,8 @@ impl SavedState {
             Phase::Compress => 0,
             Phase::Hold => 1,
             Phase::Finished => 2,
+            Phase::Approach => 3,
+            Phase::Level => 4,
         });
         w.u32(p.stage as u32);
         w.u64(p.held);
@@ -146,9 +173,31 @@ impl SavedState {
                 w.f64(q);
             }
         }
+        w.f64(p.velocity);
+        w.f64(p.r_sum);
+        w.u64(p.capped);
+        w.u64(self.window_limited);
+        w.f64(self.ledger.w_wall);
+        w.f64(self.ledger.q_bath);
+        w.f64(self.ledger.q_limit);
         let digest = Sha256::digest(&w.0);
         w.0.extend_from_slice(&digest);
         w.0
+    }
+
+    /// The version-2 layout of this state (what crumple wrote before version 3, for older
+    /// readers and the compatibility tests); `None` for a pressure-mode phase, which version 2
+    /// cannot hold. The version-3 fields are dropped.
+    pub fn to_version_2_bytes(&self) -> Option<Vec<u8>> {
+        if matches!(self.protocol.phase, Phase::Approach | Phase::Level) {
+            return None;
+        }
+        let b = self.to_bytes();
+        let mut body = b[..b.len() - 32 - TRAILER_BYTES].to_vec();
+        body[8..12].copy_from_slice(&VERSION_2.to_le_bytes());
+        let digest = Sha256::digest(&body);
+        body.extend_from_slice(&digest);
+        Some(body)
     }
 
     pub fn from_bytes(b: &[u8], path: &str) -> Result<Self, StateError> {
@@ -158,7 +207,7 @@ impl SavedState {
         }
         let mut r = R(b, 8);
         let version = r.u32().ok_or_else(corrupt)?;
-        if version != VERSION {
+        if version != VERSION && version != VERSION_2 {
             return Err(StateError::Version {
                 path: path.into(),
                 found: version,
@@ -181,7 +230,8 @@ impl SavedState {
             let step = r.u64()?;
             let n = r.u64()? as usize;
             let m = r.u64()? as usize;
-            if body.len() != HEADER_BYTES + 48 * n + 16 * m {
+            let trailer = if version == VERSION { TRAILER_BYTES } else { 0 };
+            if body.len() != HEADER_BYTES + 48 * n + 16 * m + trailer {
                 return None;
             }
             let radius = r.f64()?;
@@ -189,6 +239,8 @@ impl SavedState {
                 0 => Phase::Compress,
                 1 => Phase::Hold,
                 2 => Phase::Finished,
+                3 if version == VERSION => Phase::Approach,
+                4 if version == VERSION => Phase::Level,
                 _ => return None,
             };
             let stage = r.u32()? as usize;
@@ -207,6 +259,21 @@ impl SavedState {
             let v = vecs(n)?;
             let theta_p = (0..m).map(|_| r.f64()).collect::<Option<Vec<_>>>()?;
             let yield_now = (0..m).map(|_| r.f64()).collect::<Option<Vec<_>>>()?;
+            let (velocity, r_sum, capped, window_limited, ledger) = if version == VERSION {
+                (
+                    r.f64()?,
+                    r.f64()?,
+                    r.u64()?,
+                    r.u64()?,
+                    EnergyLedger {
+                        w_wall: r.f64()?,
+                        q_bath: r.f64()?,
+                        q_limit: r.f64()?,
+                    },
+                )
+            } else {
+                (0.0, 0.0, 0, 0, EnergyLedger::unknown())
+            };
             Some(SavedState {
                 kind,
                 config_hash,
@@ -219,9 +286,14 @@ impl SavedState {
                     block_sum,
                     block_n,
                     last_block_mean: (!lbm.is_nan()).then_some(lbm),
+                    velocity,
+                    r_sum,
+                    capped,
                 },
                 window_sum,
                 window_n,
+                window_limited,
+                ledger,
                 x,
                 v,
                 theta_p,
@@ -265,9 +337,18 @@ mod tests {
                 block_sum: 3.25,
                 block_n: 4,
                 last_block_mean: None,
+                velocity: -0.0625,
+                r_sum: 99.5,
+                capped: 3,
             },
             window_sum: 0.5,
             window_n: 9,
+            window_limited: 11,
+            ledger: EnergyLedger {
+                w_wall: 12.0,
+                q_bath: 3.5,
+                q_limit: 0.25,
+            },
             x: vec![
                 Vec3::new(1.0, -2.0, 0.125),
                 Vec3::new(f64::MIN_POSITIVE, 3.0, 4.0),
@@ -283,6 +364,47 @@ mod tests {
         let s = sample();
         let b = s.to_bytes();
         assert_eq!(SavedState::from_bytes(&b, "t").unwrap(), s);
+        let x0 = f64::from_le_bytes(b[HEADER_BYTES..HEADER_BYTES + 8].try_into().unwrap());
+        assert_eq!(x0, 1.0);
+    }
+
+    fn version_2_bytes(s: &SavedState) -> Vec<u8> {
+        s.to_version_2_bytes()
+            .unwrap_or_else(|| s.to_bytes()[..HEADER_BYTES].to_vec())
+    }
+
+    #[test]
+    fn version_2_files_are_read_with_unknown_accounting() {
+        let mut s = sample();
+        s.protocol.phase = Phase::Compress;
+        let old = SavedState::from_bytes(&version_2_bytes(&s), "t").unwrap();
+        assert_eq!(old.x, s.x);
+        assert_eq!(old.v, s.v);
+        assert_eq!(old.theta_p, s.theta_p);
+        assert_eq!(old.yield_now, s.yield_now);
+        assert_eq!(old.step, s.step);
+        assert_eq!(old.protocol.radius, s.protocol.radius);
+        assert_eq!(old.protocol.held, s.protocol.held);
+        assert_eq!(old.window_sum, s.window_sum);
+        assert_eq!(
+            (
+                old.protocol.velocity,
+                old.protocol.r_sum,
+                old.protocol.capped
+            ),
+            (0.0, 0.0, 0)
+        );
+        assert_eq!(old.window_limited, 0);
+        assert!(
+            old.ledger.w_wall.is_nan() && old.ledger.q_bath.is_nan() && old.ledger.q_limit.is_nan()
+        );
+        // A version-2 file cannot hold the pressure mode's phases.
+        let mut p = sample();
+        p.protocol.phase = Phase::Level;
+        assert!(SavedState::from_bytes(&version_2_bytes(&p), "t").is_err());
+        // Written again, it is a version-3 file with the positions at the same offset.
+        let b = old.to_bytes();
+        assert_eq!(u32::from_le_bytes(b[8..12].try_into().unwrap()), VERSION);
         let x0 = f64::from_le_bytes(b[HEADER_BYTES..HEADER_BYTES + 8].try_into().unwrap());
         assert_eq!(x0, 1.0);
     }

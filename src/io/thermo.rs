@@ -29,7 +29,37 @@ pub struct ThermoRow {
     /// Bead-steps slowed by the displacement limit since the previous row (0 in ordinary runs).
     pub limited: u64,
     pub phase: &'static str,
+    /// Work done by the wall on the sheet since step 0, Σ ½(F_n + F_{n+1})(R_n − R_{n+1}),
+    /// F = 4πR²P the beads' total normal force on the wall (positive when compressing).
+    pub w_wall: f64,
+    /// Energy the Langevin thermostat took out of the sheet since step 0 (friction minus noise).
+    pub q_bath: f64,
+    /// Kinetic energy removed by the displacement limit since step 0.
+    pub q_limit: f64,
 }
+
+/// The columns of `thermo.csv`, in order.
+pub const THERMO_COLUMNS: [&str; 19] = [
+    "step",
+    "time",
+    "r_wall",
+    "pressure",
+    "p_star",
+    "d1",
+    "e_stretch",
+    "e_bend",
+    "e_wca",
+    "e_wall",
+    "e_barrier",
+    "e_kin",
+    "e_total",
+    "temperature",
+    "limited",
+    "phase",
+    "w_wall",
+    "q_bath",
+    "q_limit",
+];
 
 /// One row of `holds.csv`: the relaxed state at the end of a hold.
 #[derive(Debug, Clone, Serialize)]
@@ -42,6 +72,34 @@ pub struct HoldRow {
     pub ke_per_bead: f64,
     pub pressure: f64,
     pub p_star: f64,
+    pub e_stretch: f64,
+    pub e_bend: f64,
+    pub e_wca: f64,
+    pub e_wall: f64,
+    pub e_barrier: f64,
+}
+
+/// One row of `levels.csv` (pressure mode): the relaxed state at the end of a pressure level.
+#[derive(Debug, Clone, Serialize)]
+pub struct LevelRow {
+    pub level: usize,
+    pub step: u64,
+    /// The level's target P*.
+    pub p_star_target: f64,
+    /// Mean wall pressure over the level's averaging window, and its P*.
+    pub pressure: f64,
+    pub p_star: f64,
+    /// Mean radius over the averaging window and D1 at that radius.
+    pub r_mean: f64,
+    pub d1_mean: f64,
+    /// Radius and D1 at the level's last step (those of its snapshot).
+    pub r_wall: f64,
+    pub d1: f64,
+    pub steps_held: u64,
+    pub average_steps: u64,
+    /// Steps of the level in which the wall's speed was capped at `wall.speed`.
+    pub capped: u64,
+    pub ke_per_bead: f64,
     pub e_stretch: f64,
     pub e_bend: f64,
     pub e_wca: f64,
@@ -113,6 +171,40 @@ pub fn truncate_after(path: &Path, column: &str, last: u64) -> std::io::Result<(
     super::write_atomic(path, out.as_bytes())
 }
 
+/// Brings the header of an existing table to `columns` when its columns are a prefix of them
+/// (a table written by an older crumple): the missing columns are appended, and filled with
+/// `NaN` in the old rows. Does nothing to a missing or empty file, or one already with
+/// `columns`; any other header is an error (the rows appended would not match it).
+pub fn upgrade_header(path: &Path, columns: &[&str]) -> std::io::Result<()> {
+    let Ok(text) = std::fs::read_to_string(path) else {
+        return Ok(());
+    };
+    let mut lines = text.lines();
+    let Some(header) = lines.next() else {
+        return Ok(());
+    };
+    let have: Vec<&str> = header.split(',').collect();
+    if have == columns {
+        return Ok(());
+    }
+    if have.len() >= columns.len() || have[..] != columns[..have.len()] {
+        return Err(std::io::Error::other(format!(
+            "its columns are {header}; this crumple writes {}",
+            columns.join(",")
+        )));
+    }
+    let pad = ",NaN".repeat(columns.len() - have.len());
+    let mut out = String::with_capacity(text.len() + text.len() / 4);
+    out.push_str(&columns.join(","));
+    out.push('\n');
+    for line in lines {
+        out.push_str(line);
+        out.push_str(&pad);
+        out.push('\n');
+    }
+    super::write_atomic(path, out.as_bytes())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -143,5 +235,51 @@ mod tests {
         t.flush().unwrap();
         let text = std::fs::read_to_string(&p).unwrap();
         assert_eq!(text, "step,v\n0,0.0\n10,0.1\n20,0.2\n30,9.0\n");
+    }
+
+    #[test]
+    fn old_header_is_upgraded_and_others_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("t.csv");
+        std::fs::write(&p, "step,v\n0,0.5\n10,1.5\n").unwrap();
+        upgrade_header(&p, &["step", "v", "w", "q"]).unwrap();
+        let text = std::fs::read_to_string(&p).unwrap();
+        assert_eq!(text, "step,v,w,q\n0,0.5,NaN,NaN\n10,1.5,NaN,NaN\n");
+        upgrade_header(&p, &["step", "v", "w", "q"]).unwrap();
+        assert_eq!(std::fs::read_to_string(&p).unwrap(), text);
+        assert!(upgrade_header(&p, &["step", "x"]).is_err());
+        upgrade_header(&dir.path().join("none.csv"), &["step"]).unwrap();
+    }
+
+    #[test]
+    fn thermo_columns_are_the_row_fields() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("thermo.csv");
+        let mut t = Table::open(&p).unwrap();
+        t.write(&ThermoRow {
+            step: 0,
+            time: 0.0,
+            r_wall: 1.0,
+            pressure: 0.0,
+            p_star: 0.0,
+            d1: 0.0,
+            e_stretch: 0.0,
+            e_bend: 0.0,
+            e_wca: 0.0,
+            e_wall: 0.0,
+            e_barrier: 0.0,
+            e_kin: 0.0,
+            e_total: 0.0,
+            temperature: 0.0,
+            limited: 0,
+            phase: "compress",
+            w_wall: 0.0,
+            q_bath: 0.0,
+            q_limit: 0.0,
+        })
+        .unwrap();
+        t.flush().unwrap();
+        let text = std::fs::read_to_string(&p).unwrap();
+        assert_eq!(text.lines().next().unwrap(), THERMO_COLUMNS.join(","));
     }
 }
