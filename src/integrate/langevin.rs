@@ -55,12 +55,14 @@ use crate::rng::Noise;
 use crate::Vec3;
 use rayon::prelude::*;
 
-/// Per-chunk sums of one step: ½Σ|u|²·2, limited beads, heat, limiter heat.
+/// Per-chunk sums of one step: Σ|u|², limited beads, Σ|Δx|² and Σβ·Δx before the limit (for
+/// the heat), the limiter's heat.
 #[derive(Debug, Clone, Copy, Default)]
 struct Partial {
     u2: f64,
     limited: u64,
-    heat: f64,
+    dx2: f64,
+    beta_dx: f64,
     limit_heat: f64,
 }
 
@@ -117,8 +119,6 @@ impl Langevin {
         let u_scale = 1.0 / (b * dt * dt);
         let max2 = self.max_step * self.max_step;
         let max_step = self.max_step;
-        let gdt = self.gamma * dt;
-        let inv_dt = 1.0 / dt;
         self.partial
             .resize(x.len().div_ceil(CHUNK), Partial::default());
         x.par_chunks_mut(CHUNK)
@@ -139,10 +139,13 @@ impl Langevin {
                     };
                     let mut dx = (*vi * dt + *fi * (0.5 * dt * dt) + beta * (0.5 * dt)) * b;
                     *vi = *vi * a + *fi * (0.5 * dt * a) + beta * b;
-                    // v̄ = Δx/dt: the friction step's mean velocity (module doc).
-                    let vbar = dx * inv_dt;
-                    p.heat += gdt * vbar.length_squared() - beta.dot(vbar);
                     let d2 = dx.length_squared();
+                    // The heat q = γ·dt·|v̄|² − β·v̄ with v̄ = Δx/dt (module doc), summed as
+                    // Σ|Δx|² and Σβ·Δx and scaled once per step.
+                    p.dx2 += d2;
+                    if thermal {
+                        p.beta_dx += beta.dot(dx);
+                    }
                     if d2 > max2 {
                         let s = max_step / d2.sqrt();
                         // The kinetic energy removed, less what the first kick gave for the
@@ -161,7 +164,12 @@ impl Langevin {
             });
         self.half_step_kinetic = 0.5 * self.partial.iter().map(|p| p.u2).sum::<f64>();
         self.limited = self.partial.iter().map(|p| p.limited).sum();
-        self.heat = self.partial.iter().map(|p| p.heat).sum();
+        // q = γ·dt·Σ|Δx/dt|² − Σβ·Δx/dt.
+        let (dx2, beta_dx) = self
+            .partial
+            .iter()
+            .fold((0.0, 0.0), |(a, b), p| (a + p.dx2, b + p.beta_dx));
+        self.heat = self.gamma / dt * dx2 - beta_dx / dt;
         self.limit_heat = self.partial.iter().map(|p| p.limit_heat).sum();
     }
 
