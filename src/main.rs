@@ -68,13 +68,15 @@ enum Command {
         #[arg(long, value_name = "FILE")]
         forces: Option<PathBuf>,
     },
-    /// Analyse a run's snapshots: D1, the corrected D2 with the void and wedged volumes, P*;
-    /// writes RUN_DIR/analysis/density.csv.
+    /// Analyse runs: D1, the corrected D2 with the void and wedged volumes, P* per snapshot
+    /// (RUN_DIR/analysis/density.csv); the power law D ~ P*^s and α (fits.csv), the whole-range
+    /// forms ranked by AICc (whole_range.csv), the work of the wall against the stored energy
+    /// (work.csv, work_fit.csv, work_vs_r), the overlay figures d1_vs_pstar and d2_vs_pstar.
     Analyze {
         /// One or more run directories; their curves are overlaid in the figures.
         #[arg(required = true)]
         run_dirs: Vec<PathBuf>,
-        /// Where the overlaid figures go (default: the first run's analysis/).
+        /// Where the overlaid figures and the fit tables go (default: the first run's analysis/).
         #[arg(long, value_name = "DIR")]
         figures: Option<PathBuf>,
         /// Probe radius of the void's envelope (default 1).
@@ -86,6 +88,13 @@ enum Command {
         /// Fit the power law over this P* range (LO:HI) instead of finding it.
         #[arg(long, value_name = "LO:HI")]
         fit_range: Option<String>,
+        /// Fit the whole-range forms over this P* range (default: from the power-law window's
+        /// lower end to the highest P*).
+        #[arg(long, value_name = "LO:HI")]
+        whole_range: Option<String>,
+        /// Also recompute every snapshot's void with half the voxel (analysis/voxel_check.csv).
+        #[arg(long)]
+        voxel_check: bool,
     },
     /// Export a config, or a state of a run, for another code.
     Export {
@@ -371,211 +380,31 @@ fn command(command: Command) -> Result<String> {
             probe,
             voxel,
             fit_range,
+            whole_range,
+            voxel_check,
         } => {
-            use crumple::analysis::fit::{fit_power_law, Region};
-            use crumple::analysis::plot::{write_loglog, LogLog, Series, Style};
+            use crumple::analysis::report::{analyze, parse_range, AnalyzeOptions};
             let region = match &fit_range {
-                None => Region::Auto { tol: 0.03 },
+                None => crumple::analysis::fit::Region::Auto { tol: 0.03 },
                 Some(r) => {
-                    let parsed = r.split_once(':').and_then(|(a, b)| {
-                        Some((a.trim().parse::<f64>().ok()?, b.trim().parse::<f64>().ok()?))
-                    });
-                    match parsed {
-                        Some((lo, hi)) if lo > 0.0 && hi > lo => Region::Given { lo, hi },
-                        _ => anyhow::bail!(
-                            "--fit-range = {r}: give LO:HI with 0 < LO < HI (P* values)"
-                        ),
-                    }
+                    let (lo, hi) = parse_range("--fit-range", r)?;
+                    crumple::analysis::fit::Region::Given { lo, hi }
                 }
             };
-            let mut fits = csv::Writer::from_writer(Vec::new());
-            fits.write_record([
-                "run",
-                "density",
-                "s",
-                "s_lo",
-                "s_hi",
-                "alpha",
-                "alpha_lo",
-                "alpha_hi",
-                "p_min",
-                "p_max",
-                "n",
-                "rms",
-                "automatic",
-            ])?;
-            let (mut d1s, mut d2s) = (Vec::new(), Vec::new());
-            for run_dir in &run_dirs {
-                let cfg = read_config(&run_dir.join("config.toml"))?;
-                let h = cfg.h();
-                let mut void = crumple::analysis::void::VoidOptions::for_thickness(h);
-                if let Some(p) = probe {
-                    anyhow::ensure!(p > 0.0 && p.is_finite(), "--probe = {p}: must be > 0");
-                    void.probe_radius = p;
-                }
-                if let Some(v) = voxel {
-                    anyhow::ensure!(v > 0.0 && v.is_finite(), "--voxel = {v}: must be > 0");
-                    void.voxel = v;
-                }
-                let opts = crumple::analysis::density::DensityOptions {
-                    void,
-                    window: cfg.output.thermo_every.unwrap(),
-                };
-                let rows = crumple::analysis::density::analyze_run(run_dir, &cfg, &opts)?;
-                // A picture of the void in the z = 0 plane of the last state (docs/density.md).
-                let last = find_state(run_dir, None)?;
-                let st = load_state(&last, None)?;
-                let cs = crumple::analysis::void::void_cross_section(
-                    &st.x,
-                    st.r_wall.unwrap_or(cfg.wall.r_start.unwrap()),
-                    &opts.void,
-                )
-                .map_err(|e| anyhow::anyhow!("{}: {e}", last.display()))?;
-                let out = run_dir.join("analysis");
-                std::fs::create_dir_all(&out)
-                    .with_context(|| format!("cannot create {}", out.display()))?;
-                let pic = out.join("void_cross_section.png");
-                crumple::analysis::plot::write_cross_section(&pic, &cs, 3)
-                    .map_err(|e| anyhow::anyhow!("{}: {e}", pic.display()))?;
-                let mut w = csv::Writer::from_writer(Vec::new());
-                for r in &rows {
-                    w.serialize(r)?;
-                }
-                let bytes = w.into_inner().map_err(|e| anyhow::anyhow!("{e}"))?;
-                let path = out.join("density.csv");
-                crumple::io::write_atomic(&path, &bytes)
-                    .with_context(|| format!("cannot write {}", path.display()))?;
-                let _ = writeln!(
-                    text,
-                    "void cross-section (z = 0, step {}) -> {}",
-                    st.step,
-                    pic.display()
-                );
-                let _ = writeln!(
-                    text,
-                    "{}: {} snapshots -> {}",
-                    run_dir.display(),
-                    rows.len(),
-                    path.display()
-                );
-                let _ = writeln!(
-                    text,
-                    "step,d1,d2,p_star,v_void_frac,v_wedged_frac,es_over_eb"
-                );
-                for r in &rows {
-                    let _ = writeln!(
-                        text,
-                        "{},{:.5},{:.5},{:.4e},{:.4},{:.4},{:.3}",
-                        r.step, r.d1, r.d2, r.p_star, r.v_void_frac, r.v_wedged_frac, r.es_over_eb
-                    );
-                }
-                let label = format!(
-                    "{} (k_B = {}{})",
-                    run_dir
-                        .file_name()
-                        .map_or("run".into(), |n| n.to_string_lossy().to_string()),
-                    cfg.material.k_bend,
-                    if cfg.material.plastic.unwrap() {
-                        ", plastic"
-                    } else {
-                        ""
-                    }
-                );
-                let d1p: Vec<(f64, f64)> = rows.iter().map(|r| (r.p_star, r.d1)).collect();
-                let d2p: Vec<(f64, f64)> = rows.iter().map(|r| (r.p_star, r.d2)).collect();
-                let color = d1s.len();
-                d1s.push(Series::new(
-                    label.clone(),
-                    d1p.clone(),
-                    Style::Points,
-                    color,
-                ));
-                d2s.push(Series::new(
-                    label.clone(),
-                    d2p.clone(),
-                    Style::Points,
-                    color,
-                ));
-                for (name, pts, series) in [("d1", &d1p, &mut d1s), ("d2", &d2p, &mut d2s)] {
-                    match fit_power_law(pts, region, 1000, 1) {
-                        Some(f) => {
-                            let _ = writeln!(
-                                text,
-                                "{name}: D ~ P*^s, s = {:.4} [{:.4}, {:.4}], alpha = s/(3-2s) = {:.4} [{:.4}, {:.4}] (95% bootstrap), {} points, P* {:.3e}..{:.3e} ({}), rms {:.3}",
-                                f.s, f.s_lo, f.s_hi, f.alpha, f.alpha_lo, f.alpha_hi, f.n, f.p_min, f.p_max,
-                                if f.automatic { "found automatically" } else { "given" }, f.rms
-                            );
-                            fits.write_record([
-                                run_dir.display().to_string(),
-                                name.to_string(),
-                                f.s.to_string(),
-                                f.s_lo.to_string(),
-                                f.s_hi.to_string(),
-                                f.alpha.to_string(),
-                                f.alpha_lo.to_string(),
-                                f.alpha_hi.to_string(),
-                                f.p_min.to_string(),
-                                f.p_max.to_string(),
-                                f.n.to_string(),
-                                f.rms.to_string(),
-                                f.automatic.to_string(),
-                            ])?;
-                            series.push(Series::new(
-                                format!("fit: s = {:.3}, α = {:.3}", f.s, f.alpha),
-                                [f.p_min, f.p_max]
-                                    .iter()
-                                    .map(|&p| (p, f.prefactor * p.powf(f.s)))
-                                    .collect(),
-                                Style::Line,
-                                color,
-                            ));
-                        }
-                        None => {
-                            let _ = writeln!(
-                                text,
-                                "{name}: no power-law window of at least {} points",
-                                crumple::analysis::fit::MIN_POINTS
-                            );
-                        }
-                    }
-                }
-            }
-            let fig_dir = figures.unwrap_or_else(|| run_dirs[0].join("analysis"));
-            std::fs::create_dir_all(&fig_dir)
-                .with_context(|| format!("cannot create {}", fig_dir.display()))?;
-            let fits_path = fig_dir.join("fits.csv");
-            let bytes = fits.into_inner().map_err(|e| anyhow::anyhow!("{e}"))?;
-            crumple::io::write_atomic(&fits_path, &bytes)
-                .with_context(|| format!("cannot write {}", fits_path.display()))?;
-            let _ = writeln!(text, "fits -> {}", fits_path.display());
-            for (name, title, y, series) in [
-                ("d1_vs_pstar", "D1 against P*", "D1 = N (h/2)³ / R³", &d1s),
-                (
-                    "d2_vs_pstar",
-                    "D2 against P*",
-                    "D2 = πR0²h / (V − ΔV_void + ΔV_wedged)",
-                    &d2s,
-                ),
-            ] {
-                let stem = fig_dir.join(name);
-                match write_loglog(
-                    &stem,
-                    &LogLog {
-                        title,
-                        x_label: "P* = (P/Y)(R0/h)",
-                        y_label: y,
-                        series,
-                        vlines: &[],
-                    },
-                ) {
-                    Ok(()) => {
-                        let _ = writeln!(text, "figure -> {}.png, .svg", stem.display());
-                    }
-                    Err(e) => {
-                        let _ = writeln!(text, "no figure {name}: {e}");
-                    }
-                }
-            }
+            let whole_range = whole_range
+                .as_deref()
+                .map(|r| parse_range("--whole-range", r))
+                .transpose()?;
+            text = analyze(&AnalyzeOptions {
+                run_dirs,
+                figures,
+                probe,
+                voxel,
+                region,
+                whole_range,
+                voxel_check,
+                boots: 1000,
+            })?;
         }
         Command::Export {
             target:

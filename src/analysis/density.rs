@@ -78,13 +78,8 @@ fn thermo_pressures(path: &Path) -> Result<Vec<(u64, f64)>, AnalysisError> {
     Ok(out)
 }
 
-/// The density rows of every state snapshot of the run in `dir`, in step order.
-pub fn analyze_run(
-    dir: &Path,
-    cfg: &Config,
-    opts: &DensityOptions,
-) -> Result<Vec<DensityRow>, AnalysisError> {
-    let pressures = thermo_pressures(&dir.join("thermo.csv"))?;
+/// The state snapshots (`snapshots/*.state`) of the run in `dir`, in step order.
+pub fn snapshot_paths(dir: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
     let snaps_dir = dir.join("snapshots");
     let mut snaps: Vec<PathBuf> = std::fs::read_dir(&snaps_dir)
         .map_err(|e| AnalysisError::Input {
@@ -96,6 +91,17 @@ pub fn analyze_run(
         .filter(|p| p.extension().is_some_and(|e| e == "state"))
         .collect();
     snaps.sort();
+    Ok(snaps)
+}
+
+/// The density rows of every state snapshot of the run in `dir`, in step order.
+pub fn analyze_run(
+    dir: &Path,
+    cfg: &Config,
+    opts: &DensityOptions,
+) -> Result<Vec<DensityRow>, AnalysisError> {
+    let pressures = thermo_pressures(&dir.join("thermo.csv"))?;
+    let snaps = snapshot_paths(dir)?;
     let mut rows = Vec::with_capacity(snaps.len());
     for p in &snaps {
         let saved = SavedState::read(p)?;
@@ -152,4 +158,62 @@ pub fn density_row(
         wedged_pairs: wedged.pairs,
         es_over_eb: e.e_stretch / e.e_bend,
     })
+}
+
+/// The void and D2 of one snapshot at the analysis voxel and at half of it.
+#[derive(Debug, Clone, Serialize)]
+pub struct VoxelCheckRow {
+    pub step: u64,
+    pub d1: f64,
+    pub voxel: f64,
+    pub void_volume: f64,
+    pub void_volume_half: f64,
+    /// (half − full)/full.
+    pub void_rel_change: f64,
+    pub d2: f64,
+    pub d2_half: f64,
+    pub d2_rel_change: f64,
+}
+
+/// Recomputes the void of every snapshot of `rows` (the run's density rows, same order as its
+/// snapshots) with half the voxel edge: the convergence of ΔV_void and D2 on real states.
+pub fn voxel_check(
+    dir: &Path,
+    cfg: &Config,
+    opts: &DensityOptions,
+    rows: &[DensityRow],
+) -> Result<Vec<VoxelCheckRow>, AnalysisError> {
+    let mut half = opts.void;
+    half.voxel /= 2.0;
+    let h = cfg.h();
+    let r0 = cfg.sheet.r0;
+    let mut out = Vec::new();
+    for p in snapshot_paths(dir)? {
+        let saved = SavedState::read(&p)?;
+        let sim = Simulation::from_saved(cfg, saved, &p)?;
+        let Some(row) = rows.iter().find(|r| r.step == sim.sys.step) else {
+            continue;
+        };
+        let r = sim.pstate.radius;
+        let v = 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+        let vh = void_volume(&sim.sys.x, r, &half)
+            .map_err(|e| AnalysisError::Input {
+                path: p.clone(),
+                msg: e.to_string(),
+            })?
+            .void_volume;
+        let d2_half = std::f64::consts::PI * r0 * r0 * h / (v - vh + row.wedged_volume);
+        out.push(VoxelCheckRow {
+            step: row.step,
+            d1: row.d1,
+            voxel: opts.void.voxel,
+            void_volume: row.void_volume,
+            void_volume_half: vh,
+            void_rel_change: (vh - row.void_volume) / row.void_volume,
+            d2: row.d2,
+            d2_half,
+            d2_rel_change: (d2_half - row.d2) / row.d2,
+        });
+    }
+    Ok(out)
 }

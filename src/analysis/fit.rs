@@ -6,9 +6,13 @@
 //! * given by the user (P* from `lo` to `hi`), or
 //! * found automatically: among all windows of consecutive points (sorted by P*, at least
 //!   [`MIN_POINTS`]) whose RMS residual about their own line is at most `tol` in ln D (default
-//!   0.03, i.e. 3% scatter), the one spanning the widest range of ln P*; of equal spans, the one at
-//!   lower pressure. Curves bend away from one power law at high pressure (the paper's Fig. 1),
-//!   which is what bounds the window.
+//!   0.03, i.e. 3% scatter), whose slope is positive and whose ln P* explains at least
+//!   [`MIN_R2`] of the variance of ln D, the one spanning the widest range of ln P*; of equal
+//!   spans, the one at lower pressure. Curves bend away from one power law at high pressure (the
+//!   paper's Fig. 1), which is what bounds the window. The last two conditions keep out the
+//!   stretches where D does not follow P* at all: before the wall has really grabbed the sheet,
+//!   D hardly changes while a small, noisy P* spans decades (a window of slope ≈ 0 and tiny
+//!   residual), and an uncrumpled sheet's D2 falls as it starts to crumple.
 //!
 //! The 95% interval of s (and of α) is the 2.5–97.5 percentile range of `boots` bootstrap refits
 //! of the window's points (resampled with replacement by a seeded ChaCha8 generator, so the
@@ -19,6 +23,8 @@ use serde::Serialize;
 
 /// Fewest points a power-law window may have.
 pub const MIN_POINTS: usize = 5;
+/// Least fraction of the variance of ln D an automatic window's line must explain.
+pub const MIN_R2: f64 = 0.9;
 
 #[derive(Debug, Clone, Serialize)]
 pub struct PowerLaw {
@@ -51,6 +57,22 @@ pub enum Region {
 
 fn alpha_of(s: f64) -> f64 {
     s / (3.0 - 2.0 * s)
+}
+
+/// The fraction of the variance of y that the line (slope, intercept) explains.
+fn r_squared(pts: &[(f64, f64)], slope: f64, icpt: f64) -> f64 {
+    let n = pts.len() as f64;
+    let my = pts.iter().map(|p| p.1).sum::<f64>() / n;
+    let tot: f64 = pts.iter().map(|p| (p.1 - my).powi(2)).sum();
+    let res: f64 = pts
+        .iter()
+        .map(|&(x, y)| (y - icpt - slope * x).powi(2))
+        .sum();
+    if tot > 0.0 {
+        1.0 - res / tot
+    } else {
+        0.0
+    }
 }
 
 /// Least squares of y on x: (slope, intercept, RMS residual).
@@ -89,7 +111,8 @@ pub fn fit_power_law(
     pts.sort_by(|a, b| a.0.total_cmp(&b.0));
     let (i, j) = match region {
         Region::Given { lo, hi } => {
-            let (l, h) = (lo.ln(), hi.ln());
+            // A hair's tolerance, so that a window's own ends (P* = exp(ln P*)) are inside it.
+            let (l, h) = (lo.ln() - 1e-12, hi.ln() + 1e-12);
             let i = pts.iter().position(|p| p.0 >= l)?;
             let j = pts.iter().rposition(|p| p.0 <= h)? + 1;
             (j >= i + MIN_POINTS).then_some((i, j))?
@@ -100,7 +123,11 @@ pub fn fit_power_law(
                 for j in (i + MIN_POINTS)..=pts.len() {
                     let w = &pts[i..j];
                     let span = w[w.len() - 1].0 - w[0].0;
-                    if span <= 0.0 || line(w).2 > tol {
+                    if span <= 0.0 {
+                        continue;
+                    }
+                    let (slope, icpt, rms) = line(w);
+                    if rms > tol || !(slope > 0.0) || r_squared(w, slope, icpt) < MIN_R2 {
                         continue;
                     }
                     if best.is_none_or(|(b, _, _)| span > b) {
@@ -205,6 +232,46 @@ mod tests {
         let g = fit_power_law(&pts, Region::Given { lo: 1e-3, hi: 1e-2 }, 200, 2).unwrap();
         assert!(!g.automatic && g.p_min >= 1e-3 && g.p_max <= 1e-2);
         assert!((g.s - 0.25).abs() < 0.01);
+    }
+
+    /// Before the wall grabs the sheet, D barely moves while a small, noisy P* spans decades: a
+    /// flat stretch of tiny residual, wider in ln P* than the real power law after it. The
+    /// automatic window skips it (slope ≈ 0, ln P* explains nothing of ln D).
+    #[test]
+    fn automatic_window_skips_a_flat_noisy_start() {
+        // Independent uniforms (the Weyl sequence of `noisy` would tie D to P*).
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        let mut u = || (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+        let mut pts: Vec<(f64, f64)> = (0..30)
+            .map(|_| {
+                let p = 1e-6 * 10f64.powf(4.0 * u());
+                (p, 0.05 * (1.0 + 0.004 * (u() - 0.5)))
+            })
+            .collect();
+        pts.extend((0..20).map(|k| {
+            let p = 0.01 * 1.25f64.powi(k);
+            (p, 0.3 * p.powf(0.3) * noisy(k as usize + 50, 0.01))
+        }));
+        let f = fit_power_law(&pts, Region::Auto { tol: 0.03 }, 100, 1).unwrap();
+        assert!(
+            f.p_min >= 0.01 * (1.0 - 1e-9),
+            "window [{}, {}]",
+            f.p_min,
+            f.p_max
+        );
+        assert!((f.s - 0.3).abs() < 0.02, "s = {}", f.s);
+        // Its ends are inside a window given by them.
+        let g = fit_power_law(
+            &pts,
+            Region::Given {
+                lo: f.p_min,
+                hi: f.p_max,
+            },
+            100,
+            1,
+        )
+        .unwrap();
+        assert_eq!(g.n, f.n);
     }
 
     #[test]

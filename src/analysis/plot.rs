@@ -20,6 +20,8 @@ pub enum Style {
     Line,
     /// A fitted curve: thick dashed line.
     Dashed,
+    /// A dense data curve: thin solid line, no markers.
+    Thin,
 }
 
 /// One series of points (x, y > 0).
@@ -56,6 +58,15 @@ pub struct VLine {
     pub color: usize,
 }
 
+/// Where a panel's legend goes (the corner the data leave empty).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Legend {
+    UpperLeft,
+    UpperRight,
+    LowerLeft,
+    LowerRight,
+}
+
 /// A log–log panel.
 #[derive(Debug, Clone)]
 pub struct LogLog<'a> {
@@ -64,6 +75,7 @@ pub struct LogLog<'a> {
     pub y_label: &'a str,
     pub series: &'a [Series],
     pub vlines: &'a [VLine],
+    pub legend: Legend,
 }
 
 fn register() -> Result<(), String> {
@@ -290,6 +302,7 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &LogLog) -> Resu
             Style::Triangles => (1, true),
             Style::Line => (3, false),
             Style::Dashed => (3, true),
+            Style::Thin => (1, false),
         };
         let line = c.stroke_width(width);
         let ann = if dashed {
@@ -336,7 +349,12 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &LogLog) -> Resu
             .background_style(WHITE.mix(0.9))
             .border_style(BLACK)
             .label_font(("sans-serif", 18))
-            .position(SeriesLabelPosition::UpperLeft)
+            .position(match fig.legend {
+                Legend::UpperLeft => SeriesLabelPosition::UpperLeft,
+                Legend::UpperRight => SeriesLabelPosition::UpperRight,
+                Legend::LowerLeft => SeriesLabelPosition::LowerLeft,
+                Legend::LowerRight => SeriesLabelPosition::LowerRight,
+            })
             .draw()
             .map_err(err)?;
     }
@@ -371,6 +389,7 @@ mod tests {
             y_label: "y",
             series: &s,
             vlines: &[VLine { x: 3.0, color: 0 }],
+            legend: Legend::LowerRight,
         };
         let stem = dir.path().join("fig");
         write_loglog(&stem, &fig).unwrap();

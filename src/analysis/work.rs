@@ -12,8 +12,14 @@
 //!   by the displacement limiter), W = Δe_total + q_bath + q_limit, Δ since the first row. Older
 //!   runs lack these columns; the balance is then left empty.
 //!
-//! The paper's scaling: F ~ R^(−1/α) gives W ~ R^(1 − 1/α) for R ≪ R0.
+//! The paper's scaling: F ~ R^(−1/α) gives W ~ R^(1 − 1/α) for R ≪ R0. Over a finite window
+//! [R_lo, R_hi] where F = C R^(−q), W(R) = W(R_hi) + C (R^(1−q) − R_hi^(1−q))/(q − 1) is a power
+//! law plus a constant (the work done before the window, less the integral's upper end). A plain
+//! log–log slope of W is biased towards 0 by that constant until R ≪ R_hi; [`fit_offset_power`]
+//! fits W = W0 + c·R^e and recovers e = 1 − q exactly.
 
+use rand_chacha::rand_core::{RngCore, SeedableRng};
+use rmpfit::{MPConfig, MPFitter, MPPar, MPResult};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
@@ -94,6 +100,8 @@ pub struct WorkRow {
     pub r_wall: f64,
     pub d1: f64,
     pub p_star: f64,
+    /// The wall pressure, mean over the interval since the previous row.
+    pub pressure: f64,
     /// The work used: `w_wall` when thermo.csv has it, else `w_integral`.
     pub w: f64,
     /// Σ P_k ΔV_k over the rows so far.
@@ -101,6 +109,8 @@ pub struct WorkRow {
     pub w_wall: Option<f64>,
     /// e_stretch + e_bend + e_wca.
     pub e_stored: f64,
+    /// e_stretch/e_bend: ≫ 1 in an axisymmetric cup ([`CUP_RATIO`]).
+    pub es_over_eb: f64,
     /// e_wall + e_barrier + e_kin.
     pub e_rest: f64,
     pub e_total: f64,
@@ -158,10 +168,12 @@ pub fn work_rows(t: &Table) -> Result<Vec<WorkRow>, String> {
             r_wall: r[k],
             d1: d1[k],
             p_star: ps[k],
+            pressure: p[k],
             w: ww.unwrap_or(w),
             w_integral: w,
             w_wall: ww,
             e_stored: es[k] + eb[k] + ew[k],
+            es_over_eb: es[k] / eb[k],
             e_rest: ewall[k] + bar + ek[k],
             e_total: et[k],
             de_total: et[k] - et[0],
@@ -173,12 +185,40 @@ pub fn work_rows(t: &Table) -> Result<Vec<WorkRow>, String> {
     Ok(out)
 }
 
+/// E_stretch/E_bend above which a row is taken for the axisymmetric cup of docs/robustness.md
+/// (a crumpled sheet stores comparable stretching and bending energy, a single ridge
+/// E_stretch/E_bend = 1/5; the cup 20–160).
+pub const CUP_RATIO: f64 = 5.0;
+
+/// The end of the cup stage: (step, D1) of the last row with E_stretch/E_bend > [`CUP_RATIO`],
+/// or None when the run never was in a cup. The row after it still holds the snap-through.
+pub fn cup_end(rows: &[WorkRow]) -> Option<(u64, f64)> {
+    rows.iter()
+        .rev()
+        .find(|w| w.es_over_eb > CUP_RATIO)
+        .map(|w| (w.step, w.d1))
+}
+
+/// The first step of the crumpled data: after the cup's last row and the row after it (the
+/// snap-through), or 0 without a cup.
+pub fn crumpled_from(rows: &[WorkRow]) -> u64 {
+    match cup_end(rows) {
+        None => 0,
+        Some((s, _)) => rows
+            .iter()
+            .map(|w| w.step)
+            .filter(|&t| t > s)
+            .nth(1)
+            .unwrap_or(u64::MAX),
+    }
+}
+
 /// The R range of the rows whose P* lies in [p_lo, p_hi] (the rows of a density fit's window),
 /// or None when no row does.
 pub fn r_range_of_window(rows: &[WorkRow], p_lo: f64, p_hi: f64) -> Option<(f64, f64)> {
     let rs: Vec<f64> = rows
         .iter()
-        .filter(|w| w.p_star >= p_lo && w.p_star <= p_hi)
+        .filter(|w| w.p_star >= p_lo * (1.0 - 1e-12) && w.p_star <= p_hi * (1.0 + 1e-12))
         .map(|w| w.r_wall)
         .collect();
     if rs.is_empty() {
@@ -188,6 +228,154 @@ pub fn r_range_of_window(rows: &[WorkRow], p_lo: f64, p_hi: f64) -> Option<(f64,
         rs.iter().copied().fold(f64::MAX, f64::min),
         rs.iter().copied().fold(f64::MIN, f64::max),
     ))
+}
+
+/// W = W0 + c·R^e fitted over a window, with bootstrap 95% intervals.
+#[derive(Debug, Clone, Serialize)]
+pub struct OffsetPower {
+    pub e: f64,
+    pub e_lo: f64,
+    pub e_hi: f64,
+    pub w0: f64,
+    pub c: f64,
+    pub n: usize,
+    /// RMS relative residual.
+    pub rms: f64,
+    pub r_min: f64,
+    pub r_max: f64,
+    pub boots: usize,
+}
+
+struct OffsetProblem<'a> {
+    pts: &'a [(f64, f64)],
+    cfg: MPConfig,
+    pars: Vec<MPPar>,
+}
+
+impl MPFitter for OffsetProblem<'_> {
+    /// q = [W0/W_max, ln c, e]; residuals relative to W.
+    fn eval(&mut self, q: &[f64], dev: &mut [f64]) -> MPResult<()> {
+        let wmax = self.pts.iter().map(|p| p.1).fold(0.0, f64::max);
+        for (r, &(x, w)) in dev.iter_mut().zip(self.pts) {
+            *r = (w - (q[0] * wmax + (q[1] + q[2] * x.ln()).exp())) / w;
+        }
+        Ok(())
+    }
+    fn number_of_points(&self) -> usize {
+        self.pts.len()
+    }
+    fn config(&self) -> &MPConfig {
+        &self.cfg
+    }
+    fn parameters(&self) -> &[MPPar] {
+        &self.pars
+    }
+}
+
+fn offset_lm(pts: &[(f64, f64)]) -> Option<(f64, f64, f64, f64)> {
+    let wmax = pts.iter().map(|p| p.1).fold(0.0, f64::max);
+    // Start: the plain log-log line.
+    let n = pts.len() as f64;
+    let (mx, my) = pts.iter().fold((0.0, 0.0), |(a, b), &(x, w)| {
+        (a + x.ln() / n, b + w.ln() / n)
+    });
+    let (sxx, sxy) = pts.iter().fold((0.0, 0.0), |(a, b), &(x, w)| {
+        (a + (x.ln() - mx).powi(2), b + (x.ln() - mx) * (w.ln() - my))
+    });
+    let e0 = if sxx > 0.0 { sxy / sxx } else { -1.0 };
+    let mut best: Option<(f64, f64, f64, f64)> = None;
+    let mut cfg = MPConfig::new();
+    cfg.max_iter = 500;
+    for f0 in [0.0, -0.5, 0.3] {
+        // Shift the start: W0 = f0·W_max, c from the mean of (W − W0)/R^e.
+        for e_start in [e0, 1.5 * e0, 0.7 * e0] {
+            let ln_c = {
+                let v: Vec<f64> = pts
+                    .iter()
+                    .filter_map(|&(x, w)| {
+                        let d = w - f0 * wmax;
+                        (d > 0.0).then(|| d.ln() - e_start * x.ln())
+                    })
+                    .collect();
+                if v.is_empty() {
+                    continue;
+                }
+                v.iter().sum::<f64>() / v.len() as f64
+            };
+            let mut q = [f0, ln_c, e_start];
+            let mut prob = OffsetProblem {
+                pts,
+                cfg: cfg.clone(),
+                pars: (0..3).map(|_| MPPar::new()).collect(),
+            };
+            let Ok(st) = prob.mpfit(&mut q) else {
+                continue;
+            };
+            let rss = st.best_norm;
+            if q.iter().all(|v| v.is_finite()) && best.is_none_or(|b| rss < b.3) {
+                best = Some((q[0] * wmax, q[1].exp(), q[2], rss));
+            }
+        }
+    }
+    best
+}
+
+/// Fits W = W0 + c·R^e to the points (R, W > 0) with R in [lo, hi] by Levenberg–Marquardt on
+/// the relative residuals; None with fewer than 5 points or no convergence.
+pub fn fit_offset_power(
+    points: &[(f64, f64)],
+    lo: f64,
+    hi: f64,
+    boots: usize,
+    seed: u64,
+) -> Option<OffsetPower> {
+    let pts: Vec<(f64, f64)> = points
+        .iter()
+        .copied()
+        .filter(|&(r, w)| {
+            r >= lo * (1.0 - 1e-12) && r <= hi * (1.0 + 1e-12) && w > 0.0 && w.is_finite()
+        })
+        .collect();
+    let n = pts.len();
+    if n < 5 {
+        return None;
+    }
+    let (w0, c, e, rss) = offset_lm(&pts)?;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut es: Vec<f64> = (0..boots)
+        .filter_map(|_| {
+            let sample: Vec<(f64, f64)> = (0..n)
+                .map(|_| pts[(rng.next_u64() % n as u64) as usize])
+                .collect();
+            let mut xs: Vec<f64> = sample.iter().map(|p| p.0).collect();
+            xs.sort_by(f64::total_cmp);
+            xs.dedup();
+            if xs.len() < 4 {
+                return None;
+            }
+            offset_lm(&sample).map(|b| b.2)
+        })
+        .collect();
+    es.sort_by(f64::total_cmp);
+    let pct = |p: f64| {
+        if es.is_empty() {
+            f64::NAN
+        } else {
+            es[((p * (es.len() - 1) as f64).round() as usize).min(es.len() - 1)]
+        }
+    };
+    Some(OffsetPower {
+        e,
+        e_lo: pct(0.025),
+        e_hi: pct(0.975),
+        w0,
+        c,
+        n,
+        rms: (rss / n as f64).sqrt(),
+        r_min: pts.iter().map(|p| p.0).fold(f64::MAX, f64::min),
+        r_max: pts.iter().map(|p| p.0).fold(f64::MIN, f64::max),
+        boots: es.len(),
+    })
 }
 
 /// The prediction of the W exponent from α: 1 − 1/α.
@@ -267,6 +455,55 @@ mod tests {
         assert!((predicted_exponent(1.0 / (6.0 - 2.0)) - (3.0 - 6.0)).abs() < 1e-12);
         let (lo, hi) = r_range_of_window(&rows, 1e-3 * 3.0e4 * 10f64.powf(-6.0), 1e9).unwrap();
         assert!(lo == 5.0 && hi > 9.9 && hi < 10.1, "[{lo}, {hi}]");
+    }
+
+    /// W of the synthetic table over the window R in [5, 8], with the work done before it: the
+    /// offset fit recovers e = 3 − q = −3 (and W0), a plain log–log slope does not.
+    #[test]
+    fn offset_power_recovers_the_exponent_of_a_window() {
+        let (_d, path, _, _) = synthetic(false);
+        let rows = work_rows(&Table::read(&path).unwrap()).unwrap();
+        let pts: Vec<(f64, f64)> = rows.iter().map(|w| (w.r_wall, w.w)).collect();
+        let f = fit_offset_power(&pts, 5.0, 8.0, 200, 1).unwrap();
+        assert!((f.e + 3.0).abs() < 1e-3, "e = {}", f.e);
+        assert!(f.e_lo <= f.e && f.e <= f.e_hi && f.e_hi - f.e_lo < 0.01);
+        // W = (4πc/3)(R^−3 − 20^−3): W0 = −(4πc/3)·20^−3, c_fit = 4πc/3.
+        let w0 = -(4.0 * PI * 3.0e4 / 3.0) * 20f64.powi(-3);
+        assert!((f.w0 - w0).abs() < 0.01 * w0.abs(), "W0 = {} vs {w0}", f.w0);
+        assert!(
+            (f.c / (4.0 * PI * 3.0e4 / 3.0) - 1.0).abs() < 1e-3,
+            "c = {}",
+            f.c
+        );
+        assert!(f.rms < 1e-4, "rms {}", f.rms);
+        assert_eq!((f.n, f.r_min, f.r_max), (301, 5.0, 8.0));
+        // Over R in [10, 20] the constant matters: a plain log–log slope is far from −3.
+        let far = crate::analysis::fit::fit_power_law(
+            &pts,
+            crate::analysis::fit::Region::Given { lo: 10.0, hi: 19.0 },
+            10,
+            1,
+        )
+        .unwrap();
+        assert!((far.s + 3.0).abs() > 0.3, "log-log slope {}", far.s);
+        let g = fit_offset_power(&pts, 10.0, 19.0, 10, 1).unwrap();
+        assert!((g.e + 3.0).abs() < 1e-3, "e = {}", g.e);
+        assert!(fit_offset_power(&pts, 5.0, 5.001, 10, 1).is_none());
+    }
+
+    #[test]
+    fn the_cup_stage_is_found_from_the_energy_ratio() {
+        let (_d, path, _, _) = synthetic(false);
+        let mut rows = work_rows(&Table::read(&path).unwrap()).unwrap();
+        // E_stretch/E_bend = 0.5 throughout (0/0 at the first row, no work yet): no cup.
+        assert!(rows[1..].iter().all(|w| (w.es_over_eb - 0.5).abs() < 1e-12));
+        assert_eq!(cup_end(&rows), None);
+        assert_eq!(crumpled_from(&rows), 0);
+        for w in &mut rows[10..40] {
+            w.es_over_eb = 40.0;
+        }
+        assert_eq!(cup_end(&rows), Some((3900, rows[39].d1)));
+        assert_eq!(crumpled_from(&rows), 4100);
     }
 
     #[test]
