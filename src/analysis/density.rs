@@ -170,13 +170,20 @@ pub struct VoxelCheckRow {
     pub void_volume_half: f64,
     /// (half − full)/full.
     pub void_rel_change: f64,
+    /// Relative change of the volume of the free probe centres (reached or not) and of the
+    /// reached ones: when the reached set grows more than the free set, the finer grid opened
+    /// passages (necks narrower than a few voxels) into pockets the coarser one kept closed.
+    pub free_rel_change: f64,
+    pub reached_rel_change: f64,
     pub d2: f64,
     pub d2_half: f64,
     pub d2_rel_change: f64,
 }
 
 /// Recomputes the void of every snapshot of `rows` (the run's density rows, same order as its
-/// snapshots) with half the voxel edge: the convergence of ΔV_void and D2 on real states.
+/// snapshots) with half the voxel edge: the convergence of ΔV_void and D2 on real states. (The
+/// void at the analysis voxel is computed again too, for the free and reached probe-centre
+/// volumes.)
 pub fn voxel_check(
     dir: &Path,
     cfg: &Config,
@@ -196,12 +203,13 @@ pub fn voxel_check(
         };
         let r = sim.pstate.radius;
         let v = 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
-        let vh = void_volume(&sim.sys.x, r, &half)
-            .map_err(|e| AnalysisError::Input {
-                path: p.clone(),
-                msg: e.to_string(),
-            })?
-            .void_volume;
+        let err = |e: super::void::VoidError| AnalysisError::Input {
+            path: p.clone(),
+            msg: e.to_string(),
+        };
+        let full = void_volume(&sim.sys.x, r, &opts.void).map_err(err)?;
+        let fine = void_volume(&sim.sys.x, r, &half).map_err(err)?;
+        let vh = fine.void_volume;
         let d2_half = std::f64::consts::PI * r0 * r0 * h / (v - vh + row.wedged_volume);
         out.push(VoxelCheckRow {
             step: row.step,
@@ -210,6 +218,8 @@ pub fn voxel_check(
             void_volume: row.void_volume,
             void_volume_half: vh,
             void_rel_change: (vh - row.void_volume) / row.void_volume,
+            free_rel_change: fine.free_centre_volume / full.free_centre_volume - 1.0,
+            reached_rel_change: fine.reached_centre_volume / full.reached_centre_volume - 1.0,
             d2: row.d2,
             d2_half,
             d2_rel_change: (d2_half - row.d2) / row.d2,

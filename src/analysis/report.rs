@@ -300,12 +300,20 @@ fn analyze_one(dir: &Path, opts: &AnalyzeOptions, text: &mut String) -> Result<R
             dopts.void.voxel / 2.0,
             path.display()
         );
-        let _ = writeln!(text, "step,d1,void_rel_change,d2_rel_change");
+        let _ = writeln!(
+            text,
+            "step,d1,void_rel_change,d2_rel_change,free_rel_change,reached_rel_change"
+        );
         for c in &check {
             let _ = writeln!(
                 text,
-                "{},{:.4},{:+.3e},{:+.3e}",
-                c.step, c.d1, c.void_rel_change, c.d2_rel_change
+                "{},{:.4},{:+.3e},{:+.3e},{:+.3e},{:+.3e}",
+                c.step,
+                c.d1,
+                c.void_rel_change,
+                c.d2_rel_change,
+                c.free_rel_change,
+                c.reached_rel_change
             );
         }
     }

@@ -103,6 +103,10 @@ pub struct VoidVolume {
     pub wall_volume: f64,
     /// Voxelized wall volume: voxels with centre |c| ≤ R, times voxel³.
     pub wall_voxel_volume: f64,
+    /// Volume of the free probe centres (voxels allowed to a probe centre, reached or not).
+    pub free_centre_volume: f64,
+    /// Volume of the probe centres reached from the wall (the flood fill's result).
+    pub reached_centre_volume: f64,
     /// Voxel edge used.
     pub voxel: f64,
     /// Grid size (voxels along x, y, z).
@@ -378,6 +382,7 @@ fn compute(
         }
     });
     drop(bins);
+    let free_count = state.par_iter().filter(|&&s| s == FREE).count() as u64;
 
     // --- Step 3: flood fill from the outer shell. ---
     let seeds: Vec<Vec<u32>> = state
@@ -404,6 +409,7 @@ fn compute(
         })
         .collect();
     let mut queue: VecDeque<u32> = seeds.into_iter().flatten().collect();
+    let mut reached_count = queue.len() as u64;
     // Free voxels satisfy |c| ≤ R − r_p < m·voxel (voxel ≤ r_p), so they are never on the grid's
     // boundary and all six neighbour indices are in range.
     let steps = [1usize, n, nn];
@@ -413,6 +419,7 @@ fn compute(
             for nb in [c - s, c + s] {
                 if state[nb] == FREE {
                     state[nb] = REACHED;
+                    reached_count += 1;
                     queue.push_back(nb as u32);
                 }
             }
@@ -472,6 +479,8 @@ fn compute(
             void_volume: void_count as f64 * v3,
             wall_volume: 4.0 / 3.0 * std::f64::consts::PI * r_wall.powi(3),
             wall_voxel_volume: wall_count as f64 * v3,
+            free_centre_volume: free_count as f64 * v3,
+            reached_centre_volume: reached_count as f64 * v3,
             voxel: v,
             grid: [n, n, n],
         },
