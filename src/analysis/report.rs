@@ -18,7 +18,7 @@ use super::plot::{write_loglog, write_panels, Legend, LogLog, Series, Style, VLi
 use super::whole_range::{fit_whole_range, Form, WholeRangeFit};
 use super::work::{
     crumpled_from, cup_end, fit_offset_power, predicted_exponent, r_range_of_window, work_rows,
-    Table, WorkRow, CUP_RATIO,
+    Table, WorkRow, CUP_D1_MAX, CUP_RATIO,
 };
 use crate::config::{Config, ModuliKind};
 use anyhow::{Context, Result};
@@ -327,7 +327,7 @@ fn analyze_one(dir: &Path, opts: &AnalyzeOptions, text: &mut String) -> Result<R
     if let Some((step, d1)) = cup_end(&work) {
         let _ = writeln!(
             text,
-            "cup: E_stretch/E_bend > {CUP_RATIO} until step {step} (D1 = {d1:.4}); the fits use the steps from {from} on"
+            "cup: E_stretch/E_bend > {CUP_RATIO} (at D1 < {CUP_D1_MAX}) until step {step} (D1 = {d1:.4}); the fits use the steps from {from} on"
         );
     }
     let mut fits = Vec::new();
@@ -860,7 +860,12 @@ pub fn analyze(opts: &AnalyzeOptions) -> Result<String> {
                 }
                 if let Some(w) = sf.whole.first() {
                     top.push(Series::new(
-                        format!("{} ({}), weight {:.2}", w.form.name(), sf.name, w.weight),
+                        format!(
+                            "whole range ({}): {}, AICc weight {:.2}",
+                            sf.name,
+                            w.form.name(),
+                            w.weight
+                        ),
                         whole_curve(w),
                         Style::Dashed,
                         k,

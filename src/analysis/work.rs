@@ -190,12 +190,18 @@ pub fn work_rows(t: &Table) -> Result<Vec<WorkRow>, String> {
 /// E_stretch/E_bend = 1/5; the cup 20–160).
 pub const CUP_RATIO: f64 = 5.0;
 
-/// The end of the cup stage: (step, D1) of the last row with E_stretch/E_bend > [`CUP_RATIO`],
-/// or None when the run never was in a cup. The row after it still holds the snap-through.
+/// The cup is looked for below this D1 only: the cups of docs/robustness.md snap between
+/// D1 ≈ 0.08 and 0.22, while at high density a plastic sheet, whose hinges have yielded, stores
+/// more stretching than bending energy as well (E_stretch/E_bend > 5 beyond D1 ≈ 0.6 at R0 = 20).
+pub const CUP_D1_MAX: f64 = 0.25;
+
+/// The end of the cup stage: (step, D1) of the last row below D1 = [`CUP_D1_MAX`] with
+/// E_stretch/E_bend > [`CUP_RATIO`], or None when the run never was in a cup. The row after it
+/// still holds the snap-through.
 pub fn cup_end(rows: &[WorkRow]) -> Option<(u64, f64)> {
     rows.iter()
         .rev()
-        .find(|w| w.es_over_eb > CUP_RATIO)
+        .find(|w| w.d1 < CUP_D1_MAX && w.es_over_eb > CUP_RATIO)
         .map(|w| (w.step, w.d1))
 }
 
@@ -421,7 +427,7 @@ mod tests {
                 k * 100,
                 k as f64 * 0.1,
                 p * 1e-3,
-                0.5 / r.powi(3),
+                40.0 / r.powi(3),
             ));
             if extra {
                 s.push_str(&format!(",{w},{},0", 0.1 * w));
@@ -503,6 +509,12 @@ mod tests {
             w.es_over_eb = 40.0;
         }
         assert_eq!(cup_end(&rows), Some((3900, rows[39].d1)));
+        assert_eq!(crumpled_from(&rows), 4100);
+        // Stretching-dominated rows at high density are no cup.
+        let dense = rows.iter().position(|w| w.d1 > CUP_D1_MAX).unwrap();
+        for w in &mut rows[dense..] {
+            w.es_over_eb = 8.0;
+        }
         assert_eq!(crumpled_from(&rows), 4100);
     }
 
