@@ -127,7 +127,8 @@ pub fn fit_power_law(
                         continue;
                     }
                     let (slope, icpt, rms) = line(w);
-                    if rms > tol || !(slope > 0.0) || r_squared(w, slope, icpt) < MIN_R2 {
+                    let positive = slope > 0.0; // false for NaN too
+                    if rms > tol || !positive || r_squared(w, slope, icpt) < MIN_R2 {
                         continue;
                     }
                     if best.is_none_or(|(b, _, _)| span > b) {

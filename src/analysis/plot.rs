@@ -86,14 +86,17 @@ fn register() -> Result<(), String> {
 /// Writes `stem.png` and `stem.svg` of one panel. Points with x or y ≤ 0 (or not finite) are
 /// left out; a figure with no point left is an error.
 pub fn write_loglog(stem: &Path, fig: &LogLog) -> Result<(), String> {
-    write_panels(stem, &[fig.clone()], &[1.0])
+    write_panels(stem, std::slice::from_ref(fig), &[1.0])
 }
 
 /// Writes `stem.png` and `stem.svg` with the panels stacked top to bottom, each given its share
 /// `heights[i]` of the height (1200 px wide, 850 px for a single panel, more for several).
 /// A panel with no positive point is an error.
 pub fn write_panels(stem: &Path, panels: &[LogLog], heights: &[f64]) -> Result<(), String> {
-    if panels.is_empty() || panels.len() != heights.len() || heights.iter().any(|h| !(*h > 0.0)) {
+    if panels.is_empty()
+        || panels.len() != heights.len()
+        || heights.iter().any(|h| h.is_nan() || *h <= 0.0)
+    {
         return Err(format!(
             "{} panels with {} heights: give one positive height per panel",
             panels.len(),
@@ -404,7 +407,7 @@ mod tests {
         // PNG header: width and height, big-endian, at bytes 16..24.
         let hpx = u32::from_be_bytes([img[20], img[21], img[22], img[23]]);
         assert_eq!(hpx, 1200);
-        assert!(write_panels(&two, &[fig.clone()], &[1.0, 1.0]).is_err());
+        assert!(write_panels(&two, std::slice::from_ref(&fig), &[1.0, 1.0]).is_err());
         let empty = [Series::new(
             "none",
             vec![(0.0, 1.0), (-1.0, 2.0)],
