@@ -55,7 +55,8 @@ pub enum Region {
     Given { lo: f64, hi: f64 },
 }
 
-fn alpha_of(s: f64) -> f64 {
+/// α from the exponent s of D ~ P*^s (D ~ P*^{3α/(1+2α)}); the one conversion of the crate.
+pub(crate) fn alpha_of(s: f64) -> f64 {
     s / (3.0 - 2.0 * s)
 }
 

@@ -28,6 +28,7 @@
 //! are the 2.5–97.5 percentiles of `boots` refits to bootstrap resamples of the points (seeded
 //! ChaCha8, reproducible).
 
+use super::fit::alpha_of;
 use rand_chacha::rand_core::{RngCore, SeedableRng};
 use rmpfit::{MPConfig, MPFitter, MPPar, MPResult};
 use serde::Serialize;
@@ -354,10 +355,6 @@ fn best_fit(form: Form, pts: &[(f64, f64)], hint: Option<&[f64]>) -> Option<(Vec
         .iter()
         .filter_map(|s| lm(form, pts, s))
         .min_by(|a, b| a.1.total_cmp(&b.1))
-}
-
-fn alpha_of(s: f64) -> f64 {
-    s / (3.0 - 2.0 * s)
 }
 
 /// Fits every form of `forms` to `points` (P*, D) (points with P* or D not positive and finite
