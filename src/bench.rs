@@ -614,7 +614,7 @@ impl Sink {
     /// The output `crumple run` writes after step `sim.sys.step`.
     fn after_step(&mut self, sim: &mut Simulation) -> Result<(), BenchError> {
         let step = sim.sys.step;
-        if step % self.thermo_every == 0 {
+        if step.is_multiple_of(self.thermo_every) {
             self.thermo(sim)?;
             self.counts[0] += 1;
         }
@@ -622,7 +622,7 @@ impl Sink {
             self.snapshot(sim)?;
             self.counts[1] += 1;
         }
-        if step % self.checkpoint_every == 0 {
+        if step.is_multiple_of(self.checkpoint_every) {
             self.checkpoint(sim)?;
             self.counts[2] += 1;
         }

@@ -199,18 +199,34 @@ impl NeighborList {
                         }
                     }
                     let before = out.len();
+                    // Every candidate is written and kept only if within reach: no branch on
+                    // the distance test, which fails for most candidates in no predictable
+                    // pattern. Self and bonded partners (a few of the kept) go afterwards.
+                    let total: usize = ranges[..nranges]
+                        .iter()
+                        .map(|&(s, e)| (e - s) as usize)
+                        .sum();
+                    out.reserve(total);
+                    let mut len = before;
+                    let dst = out.spare_capacity_mut().as_mut_ptr();
                     for &(s, e) in &ranges[..nranges] {
                         let (s, e) = (s as usize, e as usize);
                         let (xr, jr) = (&xs[s..e], &order[s..e]);
-                        for (q, xm) in xr.iter().enumerate() {
-                            if (*xm - xi).length_squared() < reach2 {
-                                let j = jr[q];
-                                if j as usize != i && !topo.is_bonded(i, j) {
-                                    out.push(j);
-                                }
-                            }
+                        for (xm, &j) in xr.iter().zip(jr) {
+                            // SAFETY: at most `total` writes past `before`, all reserved.
+                            unsafe { (*dst.add(len - before)).write(j) };
+                            len += usize::from((*xm - xi).length_squared() < reach2);
                         }
                     }
+                    // SAFETY: the first `len - before` spare slots were written.
+                    unsafe { out.set_len(len) };
+                    let mut kept = before;
+                    for m in before..len {
+                        let j = out[m];
+                        out[kept] = j;
+                        kept += usize::from(j as usize != i && !topo.is_bonded(i, j));
+                    }
+                    out.truncate(kept);
                     out[before..].sort_unstable();
                     let mut len = before;
                     for m in before..out.len() {

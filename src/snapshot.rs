@@ -55,7 +55,7 @@ impl Schedule {
 
     /// Whether step `step`, at density `d1`, takes a snapshot (advances the D1 targets).
     pub fn due(&mut self, step: u64, d1: f64) -> bool {
-        let mut due = self.every > 0 && step % self.every == 0;
+        let mut due = self.every > 0 && step.is_multiple_of(self.every);
         if self.log_per_decade > 0 && step > 0 {
             let n = self.log_per_decade as f64;
             let log_step = |j: u64| 10f64.powf(j as f64 / n).round() as u64;

@@ -82,12 +82,7 @@ impl Rig {
     /// the topology holding only the driven hinge (so no other hinge adds to d's force):
     /// M = −F_d · ∂x_d/∂θ with ∂x_d/∂θ = axis × (x_d − x_b).
     fn moment_from_force(&self, bend: &Bending, theta: f64) -> f64 {
-        let mut topo = self.topo().clone();
-        topo.hinges = vec![topo.hinges[self.h]];
-        #[allow(clippy::single_range_in_vec_init)] // one block, holding hinge 0
-        {
-            topo.hinge_blocks.classes = [vec![0..1], vec![]];
-        }
+        let topo = self.topo().with_only_hinge(self.h);
         let mut one = Bending::new(bend.kappa, bend.plastic, 1);
         one.theta_p = vec![bend.theta_p[self.h]];
         one.yield_now = vec![bend.yield_now[self.h]];

@@ -182,7 +182,7 @@ impl Bending {
                 .map_or(0.0, |f| f.cutoff() * f.cutoff()),
         };
         let bad = AtomicUsize::new(usize::MAX);
-        for class in &topo.hinge_blocks.classes {
+        for class in &topo.hinge_run_blocks.classes {
             class.par_iter().for_each(|block| {
                 // SAFETY: blocks of a class share no bead, each hinge is in one block, and the
                 // caller gives exclusive access to the hinge state.
@@ -216,145 +216,242 @@ struct HingeLoop<'a> {
 unsafe impl Sync for HingeLoop<'_> {}
 
 impl HingeLoop<'_> {
-    /// The hinges of `range`, in order; returns the first degenerate one. Picks the widest vector
-    /// instructions the CPU has: the arithmetic is the same, lane by lane, so are the bits.
+    /// The hinge runs `runs` of one block (`Topology::hinge_run_blocks`), in order; returns the
+    /// smallest degenerate hinge. Picks the widest vector instructions the CPU has: the
+    /// arithmetic is the same, lane by lane, so are the bits.
     ///
     /// # Safety
-    /// No other task may touch the beads or hinges of `range` during the call.
-    unsafe fn block(&self, range: Range<usize>) -> Option<usize> {
+    /// No other task may touch the beads or hinges of the block during the call.
+    unsafe fn block(&self, runs: Range<usize>) -> Option<usize> {
         #[cfg(target_arch = "x86_64")]
         {
             if std::arch::is_x86_feature_detected!("avx512f") {
-                return self.block_avx512(range);
+                return self.block_avx512(runs);
             }
             if std::arch::is_x86_feature_detected!("avx2") {
-                return self.block_avx2(range);
+                return self.block_avx2(runs);
             }
         }
-        self.block_lanes(range)
+        self.block_lanes::<false>(runs)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f")]
-    unsafe fn block_avx512(&self, range: Range<usize>) -> Option<usize> {
-        self.block_lanes(range)
+    unsafe fn block_avx512(&self, runs: Range<usize>) -> Option<usize> {
+        self.block_lanes::<true>(runs)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn block_avx2(&self, range: Range<usize>) -> Option<usize> {
-        self.block_lanes(range)
+    unsafe fn block_avx2(&self, runs: Range<usize>) -> Option<usize> {
+        self.block_lanes::<false>(runs)
     }
 
-    /// [`LANES`] hinges at a time: their geometry, forces, edge springs and barrier screens in
-    /// vector lanes, then the scatter hinge by hinge in hinge order (the same sums, in the same
-    /// order, as one hinge at a time).
+    /// The runs of `runs` in order, [`LANES`] hinges at a time: eight hinges of a run straight
+    /// from contiguous memory, the rest of a run (and runs of one) gathered eight at a time.
+    /// Returns the smallest degenerate hinge, if any.
     #[inline(always)]
-    unsafe fn block_lanes(&self, range: Range<usize>) -> Option<usize> {
-        let (x, fp) = (self.x, self.f);
-        let mut first_bad = None;
-        let mut lanes = HingeLanes::default();
-        let mut fs = Lanes3::default();
-        let mut t = [Lanes3::default(); 4];
-        let mut de = [0.0; LANES];
-        let mut owns = [0u8; LANES];
-        let mut screen = [0u8; LANES];
-        let mut idx = [[0u32; 4]; LANES];
-        let rc2 = self.barrier_rc2;
-        let mut h0 = range.start;
-        while h0 < range.end {
-            let len = (range.end - h0).min(LANES);
-            // A short last group repeats its last hinge in the unused lanes.
-            for l in 0..LANES {
-                let h = h0 + l.min(len - 1);
-                idx[l] = self.topo.hinges[h];
-                owns[l] = self.topo.hinge_owns[h];
+    unsafe fn block_lanes<const AVX512: bool>(&self, runs: Range<usize>) -> Option<usize> {
+        let n = self.x.len();
+        let mut bad = None;
+        let mut pending = [0usize; LANES];
+        let mut np = 0;
+        // Made once per block: zeroing it per group of eight cost as much as a tenth of the loop.
+        let mut scratch = Scratch::default();
+        for run in &self.topo.hinge_runs[runs] {
+            let mut k = 0;
+            if run.len as usize >= LANES {
+                // What lets the run's scatter write without bounds checks.
+                assert!(run
+                    .beads
+                    .iter()
+                    .all(|&b| b as usize + run.len as usize <= n));
             }
-            lanes.fill(x, &idx);
-            // dE/dθ = κ̃ sin(θ − θ_p).
-            if self.elastic {
-                for l in 0..LANES {
-                    de[l] = self.kappa * lanes.sin[l];
-                }
-            } else {
-                let (tp, yn) = self.state;
-                for l in (0..LANES).take(len) {
-                    let (sin, cos, h) = (lanes.sin[l], lanes.cos[l], h0 + l);
-                    // SAFETY: hinge h is visited by exactly one task; written only with a law.
-                    let theta_p = unsafe {
-                        if let Some(law) = self.law {
-                            if lanes.ok[l] {
-                                law.return_map(sin.atan2(cos), tp.get(h), yn.get(h));
-                            }
-                        }
-                        *tp.get(h)
-                    };
-                    let (sp, cp) = theta_p.sin_cos();
-                    de[l] = self.kappa * (sin * cp - cos * sp);
-                }
-            }
-            for l in 0..LANES {
-                for k in 0..4 {
-                    t[k].set(l, lanes.grad[k].get(l) * de[l]);
-                }
-            }
-            if let Some(k) = self.springs {
-                for l in 0..LANES {
-                    fs.set(
-                        l,
-                        spring_force_along(k, lanes.edge.get(l), lanes.edge_len[l]),
-                    );
-                }
-            }
-            if self.barrier.is_some() {
-                // The barrier's own screen, from the hinge's cross products: almost every
-                // triangle stops here without touching memory again.
-                for l in 0..LANES {
-                    screen[l] = (owns[l] & 1)
-                        * u8::from(lanes.area2[0][l] < rc2 * lanes.longest2[0][l])
-                        | (owns[l] & 2) * u8::from(lanes.area2[1][l] < rc2 * lanes.longest2[1][l]);
-                }
-            }
-            // (`take(len)` over the lanes, not `0..len`: the lane arrays then need no bounds check.)
-            for l in (0..LANES).take(len) {
-                if !lanes.ok[l] {
-                    first_bad.get_or_insert(h0 + l);
-                    continue;
-                }
-                let [ia, ib, ic, id] = idx[l].map(|i| i as usize);
-                // SAFETY: no two blocks of a class share a bead; b and c are this hinge's beads.
+            while (run.len - k) as usize >= LANES {
+                let ids = std::array::from_fn(|l| run.hinge(k + l as u32));
+                // SAFETY: the run's beads are in bounds (asserted) and the caller's.
                 unsafe {
-                    *fp.get(ia) -= t[0].get(l);
-                    *fp.get(id) -= t[3].get(l);
-                    if self.springs.is_some() {
-                        // The same two sums as `f -= t; f += fb`, in that order.
-                        let (pb, pc) = (fp.get(ib), fp.get(ic));
-                        *pb = *pb - t[1].get(l) + fs.get(l);
-                        *pc = *pc - t[2].get(l) - fs.get(l);
-                    } else {
-                        *fp.get(ib) -= t[1].get(l);
-                        *fp.get(ic) -= t[2].get(l);
-                    }
+                    self.lanes::<AVX512>(
+                        &ids,
+                        LANES,
+                        Some(run.beads.map(|b| b + k)),
+                        &mut bad,
+                        &mut scratch,
+                    )
+                };
+                k += LANES as u32;
+            }
+            while k < run.len {
+                pending[np] = run.hinge(k);
+                np += 1;
+                k += 1;
+                if np == LANES {
+                    // SAFETY: as above.
+                    unsafe { self.lanes::<AVX512>(&pending, LANES, None, &mut bad, &mut scratch) };
+                    np = 0;
                 }
-                if screen[l] != 0 {
-                    let bar = self.barrier.expect("screened only with a barrier");
-                    for (bit, tri) in [(1, [ia, ib, ic]), (2, [id, ic, ib])] {
-                        let mut ft = [Vec3::ZERO; 3];
-                        if screen[l] & bit != 0
-                            && bar.triangle(x, tri.map(|i| i as u32), Some(&mut ft)) > 0.0
-                        {
-                            for (m, &i) in tri.iter().enumerate() {
-                                // SAFETY: as above; the triangle's beads are the hinge's.
-                                unsafe { *fp.get(i) += ft[m] };
-                            }
+            }
+        }
+        if np > 0 {
+            // SAFETY: as above.
+            unsafe { self.lanes::<AVX512>(&pending, np, None, &mut bad, &mut scratch) };
+        }
+        bad
+    }
+
+    /// The first `len` hinges of `ids`: geometry, forces, edge springs and barrier screens in
+    /// vector lanes, then the scatter. With `run` (the beads of lane 0 of a run, `len` =
+    /// [`LANES`]) the forces go to each role's eight beads as one contiguous stretch, role after
+    /// role; otherwise hinge by hinge (a short group repeats its last hinge in the unused lanes).
+    ///
+    /// # Safety
+    /// As for [`Self::block`]; a run's beads `run[r]..run[r] + LANES` must lie in `x`.
+    #[inline(always)]
+    unsafe fn lanes<const AVX512: bool>(
+        &self,
+        ids: &[usize; LANES],
+        len: usize,
+        run: Option<[u32; 4]>,
+        bad: &mut Option<usize>,
+        scratch: &mut Scratch,
+    ) {
+        let (x, fp) = (self.x, self.f);
+        let Scratch {
+            lanes,
+            fs,
+            t,
+            de,
+            owns,
+            screen,
+            idx,
+        } = scratch;
+        let rc2 = self.barrier_rc2;
+        for l in 0..LANES {
+            let h = ids[l.min(len - 1)];
+            owns[l] = self.topo.hinge_owns[h];
+            idx[l] = match run {
+                Some(b) => b.map(|b| b + l as u32),
+                None => self.topo.hinges[h],
+            };
+        }
+        match run {
+            Some(b) => lanes.fill_run::<AVX512>(x, b),
+            None => lanes.fill(x, idx),
+        }
+        // dE/dθ = κ̃ sin(θ − θ_p).
+        if self.elastic {
+            for l in 0..LANES {
+                de[l] = self.kappa * lanes.sin[l];
+            }
+        } else {
+            let (tp, yn) = self.state;
+            for l in (0..LANES).take(len) {
+                let (sin, cos, h) = (lanes.sin[l], lanes.cos[l], ids[l]);
+                // SAFETY: hinge h is visited by exactly one task; written only with a law.
+                let theta_p = unsafe {
+                    if let Some(law) = self.law {
+                        if lanes.ok[l] {
+                            law.return_map(sin.atan2(cos), tp.get(h), yn.get(h));
+                        }
+                    }
+                    *tp.get(h)
+                };
+                let (sp, cp) = theta_p.sin_cos();
+                de[l] = self.kappa * (sin * cp - cos * sp);
+            }
+        }
+        for l in 0..LANES {
+            for k in 0..4 {
+                t[k].set(l, lanes.grad[k].get(l) * de[l]);
+            }
+        }
+        if let Some(k) = self.springs {
+            for l in 0..LANES {
+                fs.set(
+                    l,
+                    spring_force_along(k, lanes.edge.get(l), lanes.edge_len[l]),
+                );
+            }
+        }
+        if self.barrier.is_some() {
+            // The barrier's own screen, from the hinge's cross products: almost every
+            // triangle stops here without touching memory again.
+            for l in 0..LANES {
+                screen[l] = ((owns[l] & 1)
+                    * u8::from(lanes.area2[0][l] < rc2 * lanes.longest2[0][l]))
+                    | ((owns[l] & 2) * u8::from(lanes.area2[1][l] < rc2 * lanes.longest2[1][l]));
+            }
+        }
+        let springs = self.springs.map(|_| &*fs);
+        match run {
+            Some(b) if lanes.ok.iter().all(|&ok| ok) => {
+                // SAFETY: the caller's bounds; no two blocks of a class share a bead.
+                unsafe {
+                    let b = b.map(|b| b as usize);
+                    t[0].sub_from_run::<AVX512>(fp.0, b[0], None);
+                    t[3].sub_from_run::<AVX512>(fp.0, b[3], None);
+                    t[1].sub_from_run::<AVX512>(fp.0, b[1], springs.map(|s| (s, 1.0)));
+                    t[2].sub_from_run::<AVX512>(fp.0, b[2], springs.map(|s| (s, -1.0)));
+                }
+            }
+            _ => {
+                for l in (0..LANES).take(len) {
+                    if !lanes.ok[l] {
+                        continue;
+                    }
+                    let [ia, ib, ic, id] = idx[l].map(|i| i as usize);
+                    // SAFETY: no two blocks of a class share a bead; b and c are the hinge's.
+                    unsafe {
+                        *fp.get(ia) -= t[0].get(l);
+                        *fp.get(id) -= t[3].get(l);
+                        if self.springs.is_some() {
+                            // The same two sums as `f -= t; f += fb`, in that order.
+                            let (pb, pc) = (fp.get(ib), fp.get(ic));
+                            *pb = *pb - t[1].get(l) + fs.get(l);
+                            *pc = *pc - t[2].get(l) - fs.get(l);
+                        } else {
+                            *fp.get(ib) -= t[1].get(l);
+                            *fp.get(ic) -= t[2].get(l);
                         }
                     }
                 }
             }
-            h0 += len;
         }
-        first_bad
+        for l in (0..LANES).take(len) {
+            if !lanes.ok[l] {
+                let h = ids[l];
+                *bad = Some(bad.map_or(h, |b: usize| b.min(h)));
+                continue;
+            }
+            if screen[l] != 0 {
+                let [ia, ib, ic, id] = idx[l].map(|i| i as usize);
+                let bar = self.barrier.expect("screened only with a barrier");
+                for (bit, tri) in [(1, [ia, ib, ic]), (2, [id, ic, ib])] {
+                    let mut ft = [Vec3::ZERO; 3];
+                    if screen[l] & bit != 0
+                        && bar.triangle(x, tri.map(|i| i as u32), Some(&mut ft)) > 0.0
+                    {
+                        for (m, &i) in tri.iter().enumerate() {
+                            // SAFETY: as above; the triangle's beads are the hinge's.
+                            unsafe { *fp.get(i) += ft[m] };
+                        }
+                    }
+                }
+            }
+        }
     }
+}
+
+/// The hinge loop's lane buffers (every field written before it is read, per group of eight).
+#[derive(Default)]
+struct Scratch {
+    lanes: HingeLanes,
+    fs: Lanes3,
+    t: [Lanes3; 4],
+    de: [f64; LANES],
+    owns: [u8; LANES],
+    screen: [u8; LANES],
+    idx: [[u32; 4]; LANES],
 }
 
 impl EnergyTerm for Bending {
@@ -458,7 +555,8 @@ mod tests {
     }
 
     /// The vector paths (AVX-512, AVX2, chosen at run time) and the baseline build of the same
-    /// lane loop give the same bits, and a hinge at a time gives them too.
+    /// lane loop give the same bits, through both the run and the gather paths (a disc of
+    /// radius 9.5 has runs of eight and more, and many shorter ones).
     #[test]
     fn vector_paths_match_the_scalar_hinge_loop_bit_for_bit() {
         use crate::energy::WcaForm;
@@ -476,7 +574,7 @@ mod tests {
             hardening: 0.5,
         };
         let mut runs = Vec::new();
-        for path in 0..3 {
+        for path in 0..2 {
             let mut b = Bending::new(7.0, Some(law), topo.hinges.len());
             let mut f = vec![Vec3::ZERO; x.len()];
             let state = (
@@ -495,20 +593,13 @@ mod tests {
                 barrier: Some(&barrier),
                 barrier_rc2: barrier.form.unwrap().cutoff().powi(2),
             };
-            for class in &topo.hinge_blocks.classes {
+            for class in &topo.hinge_run_blocks.classes {
                 for block in class {
                     // SAFETY: one block at a time, state and forces borrowed for the test.
                     unsafe {
                         match path {
                             0 => ctx.block(block.clone()),
-                            1 => ctx.block_lanes(block.clone()),
-                            _ => {
-                                // One hinge per call: the lanes hold one hinge, repeated.
-                                for h in block.clone() {
-                                    ctx.block_lanes(h..h + 1);
-                                }
-                                None
-                            }
+                            _ => ctx.block_lanes::<false>(block.clone()),
                         };
                     }
                 }

@@ -113,6 +113,173 @@ impl Lanes3 {
     pub fn get(&self, l: usize) -> Vec3 {
         Vec3::new(self.x[l], self.y[l], self.z[l])
     }
+
+    /// The [`LANES`] vectors `v[base..base + LANES]`, lane l from `v[base + l]`. With `AVX512`
+    /// (only where the caller runs with AVX-512F, see `bending.rs`), by three loads and six
+    /// permutes instead of twenty-four scalar moves; the values are the same.
+    #[inline(always)]
+    pub fn from_run<const AVX512: bool>(v: &[Vec3], base: usize) -> Self {
+        let run = &v[base..base + LANES];
+        #[cfg(target_arch = "x86_64")]
+        if AVX512 {
+            // SAFETY: `run` is LANES vectors of three f64 (`Vec3` is `repr(C)`), and the caller
+            // has checked that the CPU has AVX-512F.
+            return unsafe { avx512::load(run.as_ptr() as *const f64) };
+        }
+        let mut o = Lanes3::default();
+        for (l, &p) in run.iter().enumerate() {
+            o.set(l, p);
+        }
+        o
+    }
+
+    /// `v[base + l] = v[base + l] − self(l)`, then with `then = Some((s, σ))` `+ σ·s(l)` (σ = ±1,
+    /// two roundings, in that order) for the [`LANES`] vectors from `base`: the scatter of one
+    /// role of a hinge run as one contiguous stretch of memory.
+    ///
+    /// # Safety
+    /// `v` must point to at least `base + LANES` vectors that no other thread touches; with
+    /// `AVX512` the CPU must have AVX-512F.
+    #[inline(always)]
+    pub unsafe fn sub_from_run<const AVX512: bool>(
+        &self,
+        v: *mut Vec3,
+        base: usize,
+        then: Option<(&Lanes3, f64)>,
+    ) {
+        let p = unsafe { v.add(base) as *mut f64 };
+        #[cfg(target_arch = "x86_64")]
+        if AVX512 {
+            // SAFETY: the caller's.
+            return unsafe { avx512::sub(p, self, then) };
+        }
+        // SAFETY: the caller's; `Vec3` is three f64 without padding.
+        let p = unsafe { &mut *(p as *mut [f64; 3 * LANES]) };
+        let t = [&self.x, &self.y, &self.z];
+        match then {
+            Some((s, sign)) => {
+                let s = [&s.x, &s.y, &s.z];
+                for l in 0..LANES {
+                    for c in 0..3 {
+                        p[3 * l + c] = p[3 * l + c] - t[c][l] + sign * s[c][l];
+                    }
+                }
+            }
+            None => {
+                for l in 0..LANES {
+                    for c in 0..3 {
+                        p[3 * l + c] -= t[c][l];
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The transposes between [`LANES`] consecutive `Vec3` (24 f64, interleaved) and [`Lanes3`] in
+/// AVX-512 registers: each output register takes its elements from two inputs by a two-source
+/// permute, and from the third by a second one.
+#[cfg(target_arch = "x86_64")]
+mod avx512 {
+    use super::Lanes3;
+    use std::arch::x86_64::*;
+
+    /// Permute indices: 0–7 pick the first source, 8–15 the second (0 where unused).
+    const X_LO: [i64; 8] = [0, 3, 6, 9, 12, 15, 0, 0];
+    const X_HI: [i64; 8] = [0, 1, 2, 3, 4, 5, 10, 13];
+    const Y_LO: [i64; 8] = [1, 4, 7, 10, 13, 0, 0, 0];
+    const Y_HI: [i64; 8] = [0, 1, 2, 3, 4, 8, 11, 14];
+    const Z_LO: [i64; 8] = [2, 5, 8, 11, 14, 0, 0, 0];
+    const Z_HI: [i64; 8] = [0, 1, 2, 3, 4, 9, 12, 15];
+    // Interleaving: register k of the 24 holds elements 8k..8k + 8, element g being coordinate
+    // g mod 3 of lane g / 3. First x and y, then z.
+    const R0_XY: [i64; 8] = [0, 8, 0, 1, 9, 0, 2, 10];
+    const R0_Z: [i64; 8] = [0, 1, 8, 3, 4, 9, 6, 7];
+    const R1_XY: [i64; 8] = [0, 3, 11, 0, 4, 12, 0, 5];
+    const R1_Z: [i64; 8] = [10, 1, 2, 11, 4, 5, 12, 7];
+    const R2_XY: [i64; 8] = [13, 0, 6, 14, 0, 7, 15, 0];
+    const R2_Z: [i64; 8] = [0, 13, 2, 3, 14, 5, 6, 15];
+
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn idx(i: [i64; 8]) -> __m512i {
+        _mm512_set_epi64(i[7], i[6], i[5], i[4], i[3], i[2], i[1], i[0])
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn pick(a: __m512d, lo: [i64; 8], b: __m512d, c: __m512d, hi: [i64; 8]) -> __m512d {
+        let t = _mm512_permutex2var_pd(a, idx(lo), b);
+        _mm512_permutex2var_pd(t, idx(hi), c)
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn store(v: __m512d) -> [f64; 8] {
+        let mut o = [0.0; 8];
+        // SAFETY: o holds eight f64.
+        unsafe { _mm512_storeu_pd(o.as_mut_ptr(), v) };
+        o
+    }
+
+    /// # Safety
+    /// `p` points to 24 readable f64; the CPU has AVX-512F.
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    pub unsafe fn load(p: *const f64) -> Lanes3 {
+        let (r0, r1, r2) = unsafe {
+            (
+                _mm512_loadu_pd(p),
+                _mm512_loadu_pd(p.add(8)),
+                _mm512_loadu_pd(p.add(16)),
+            )
+        };
+        Lanes3 {
+            x: store(pick(r0, X_LO, r1, r2, X_HI)),
+            y: store(pick(r0, Y_LO, r1, r2, Y_HI)),
+            z: store(pick(r0, Z_LO, r1, r2, Z_HI)),
+        }
+    }
+
+    /// The three registers of the interleaved form of `v`.
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn interleave(v: &Lanes3) -> [__m512d; 3] {
+        // SAFETY: each array holds eight f64.
+        let (x, y, z) = unsafe {
+            (
+                _mm512_loadu_pd(v.x.as_ptr()),
+                _mm512_loadu_pd(v.y.as_ptr()),
+                _mm512_loadu_pd(v.z.as_ptr()),
+            )
+        };
+        [
+            pick(x, R0_XY, y, z, R0_Z),
+            pick(x, R1_XY, y, z, R1_Z),
+            pick(x, R2_XY, y, z, R2_Z),
+        ]
+    }
+
+    /// See [`Lanes3::sub_from_run`].
+    ///
+    /// # Safety
+    /// `p` points to 24 f64 no other thread touches; the CPU has AVX-512F.
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    pub unsafe fn sub(p: *mut f64, t: &Lanes3, then: Option<(&Lanes3, f64)>) {
+        let t = interleave(t);
+        let s = then.map(|(s, sign)| (interleave(s), _mm512_set1_pd(sign)));
+        for k in 0..3 {
+            // SAFETY: the caller's.
+            unsafe {
+                let mut v = _mm512_sub_pd(_mm512_loadu_pd(p.add(8 * k)), t[k]);
+                if let Some((s, sign)) = s {
+                    v = _mm512_add_pd(v, _mm512_mul_pd(sign, s[k]));
+                }
+                _mm512_storeu_pd(p.add(8 * k), v);
+            }
+        }
+    }
 }
 
 /// The geometry of [`LANES`] hinges, lane l holding what [`hinge_geometry_unchecked`] gives for
@@ -137,10 +304,23 @@ impl HingeLanes {
     pub fn fill(&mut self, x: &[Vec3], hinges: &[[u32; 4]; LANES]) {
         assert!(!x.is_empty());
         let last = x.len() - 1;
+        // SAFETY: every index is clamped to 0..x.len().
+        self.fill_with(|l| hinges[l].map(|i| unsafe { *x.get_unchecked((i as usize).min(last)) }));
+    }
+
+    /// Evaluates [`LANES`] hinges of a run (see `Topology::hinge_runs`): lane l has the beads
+    /// `beads[r] + l`, read as four contiguous stretches of `x`.
+    /// With `AVX512` the caller must run with AVX-512F (see [`Lanes3::from_run`]).
+    #[inline(always)]
+    pub fn fill_run<const AVX512: bool>(&mut self, x: &[Vec3], beads: [u32; 4]) {
+        let rows = beads.map(|b| Lanes3::from_run::<AVX512>(x, b as usize));
+        self.fill_with(|l| rows.each_ref().map(|row| row.get(l)));
+    }
+
+    #[inline(always)]
+    fn fill_with(&mut self, beads: impl Fn(usize) -> [Vec3; 4]) {
         for l in 0..LANES {
-            // SAFETY: every index is clamped to 0..x.len().
-            let [a, b, c, d] =
-                hinges[l].map(|i| unsafe { *x.get_unchecked((i as usize).min(last)) });
+            let [a, b, c, d] = beads(l);
             let (g, ok) = hinge_geometry_unchecked(a, b, c, d);
             self.cos[l] = g.cos;
             self.sin[l] = g.sin;

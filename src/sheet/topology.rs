@@ -13,6 +13,25 @@ use std::ops::Range;
 /// Beads (a, b, c, d) of one hinge; b–c is the shared edge.
 pub type Hinge = [u32; 4];
 
+/// Hinges of one lattice direction along one row, whose four beads advance together: hinge
+/// `first + k·stride` (k < `len`) has beads `beads[r] + k`. The bonded loop reads and writes
+/// eight such hinges' beads as contiguous memory instead of gathering them one by one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct HingeRun {
+    pub first: u32,
+    pub stride: u32,
+    pub len: u32,
+    pub beads: [u32; 4],
+}
+
+impl HingeRun {
+    /// Index of the k-th hinge of the run.
+    #[inline(always)]
+    pub fn hinge(&self, k: u32) -> usize {
+        (self.first + k * self.stride) as usize
+    }
+}
+
 #[derive(Debug, Clone)]
 pub struct Topology {
     /// Nearest-neighbour pairs (i < j).
@@ -25,6 +44,13 @@ pub struct Topology {
     pub hinges: Vec<Hinge>,
     /// The blocks of `hinges`.
     pub hinge_blocks: Blocks,
+    /// The order in which the bonded loop visits the hinges: each block of `hinge_blocks` as
+    /// runs (see [`HingeRun`]; a hinge in no run of two or more is a run of one), in the order
+    /// of their first bead b, so that a block still sweeps memory once.
+    pub hinge_runs: Vec<HingeRun>,
+    /// The runs of each block: `hinge_run_blocks.classes[c][k]` indexes `hinge_runs` for block
+    /// `hinge_blocks.classes[c][k]`.
+    pub hinge_run_blocks: Blocks,
     /// Per hinge, which of its triangles the fused bonded loop evaluates there (each triangle at
     /// its first hinge in hinge order): bit 0 triangle (a, b, c), bit 1 triangle (d, c, b).
     pub hinge_owns: Vec<u8>,
@@ -108,6 +134,7 @@ impl Topology {
         drop(edges);
         let rows: Vec<i32> = ij.iter().map(|&(_, j)| j).collect();
         let (hinges, hinge_blocks) = strip_blocks(raw_hinges, |h| &h.0, &rows);
+        let (hinge_runs, hinge_run_blocks) = find_runs(&hinges, &hinge_blocks);
         let numbered = triangles.iter().enumerate().map(|(t, &x)| (x, t as u32));
         let (triangles, triangle_blocks) = strip_blocks(numbered.collect(), |t| &t.0, &rows);
         // Each triangle is evaluated at its first hinge in hinge order.
@@ -163,8 +190,33 @@ impl Topology {
             triangle_blocks,
             hinges: hinges.into_iter().map(|h| h.0).collect(),
             hinge_blocks,
+            hinge_runs,
+            hinge_run_blocks,
             adj_start,
             adj,
+        }
+    }
+
+    /// This topology with hinge `h` as its only hinge (owning no triangle), in one block: what
+    /// a test of one hinge's force needs, with every index structure consistent.
+    pub fn with_only_hinge(&self, h: usize) -> Topology {
+        let hinge = self.hinges[h];
+        Topology {
+            hinges: vec![hinge],
+            hinge_blocks: Blocks {
+                classes: [vec![0..1], Vec::new()],
+            },
+            hinge_runs: vec![HingeRun {
+                first: 0,
+                stride: 1,
+                len: 1,
+                beads: hinge,
+            }],
+            hinge_run_blocks: Blocks {
+                classes: [vec![0..1], Vec::new()],
+            },
+            hinge_owns: vec![0],
+            ..self.clone()
         }
     }
 
@@ -197,6 +249,61 @@ impl Blocks {
     pub fn count(&self) -> usize {
         self.classes[0].len() + self.classes[1].len()
     }
+}
+
+/// Splits every block of `hinges` into runs (see [`HingeRun`]): the hinges of a block with the
+/// same bead offsets (a − b, c − b, d − b), that is of one lattice direction between the same
+/// rows, taken by increasing b, form a run while b grows by one and the hinge index by a constant
+/// stride.
+fn find_runs<T>(hinges: &[(Hinge, T)], blocks: &Blocks) -> (Vec<HingeRun>, Blocks) {
+    let mut runs = Vec::new();
+    let mut run_blocks = Blocks::default();
+    for (class, ranges) in blocks.classes.iter().enumerate() {
+        for r in ranges {
+            let offset = |h: &Hinge, k: usize| i64::from(h[k]) - i64::from(h[1]);
+            let mut items: Vec<([i64; 3], u32, u32)> = r
+                .clone()
+                .map(|i| {
+                    let h = &hinges[i].0;
+                    ([offset(h, 0), offset(h, 2), offset(h, 3)], h[1], i as u32)
+                })
+                .collect();
+            items.sort_unstable();
+            let start = runs.len();
+            let mut k = 0;
+            while k < items.len() {
+                let (sig, b, first) = items[k];
+                let mut len = 1;
+                let mut stride = 1;
+                while let Some(&(s, bn, hn)) = items.get(k + len) {
+                    let step = i64::from(hn) - i64::from(first);
+                    let fits = s == sig
+                        && bn == b + len as u32
+                        && step > 0
+                        && (len > 1 && step == i64::from(stride) * len as i64
+                            || len == 1 && step <= i64::from(u32::MAX));
+                    if !fits {
+                        break;
+                    }
+                    if len == 1 {
+                        stride = step as u32;
+                    }
+                    len += 1;
+                }
+                let h = &hinges[first as usize].0;
+                runs.push(HingeRun {
+                    first,
+                    stride,
+                    len: len as u32,
+                    beads: *h,
+                });
+                k += len;
+            }
+            runs[start..].sort_unstable_by_key(|run| (run.beads[1], run.first));
+            run_blocks.classes[class].push(start..runs.len());
+        }
+    }
+    (runs, run_blocks)
 }
 
 /// Groups `items` (whose beads `beads` gives) by the strip of their lowest row, stable within a
@@ -287,6 +394,37 @@ mod tests {
         all.sort_unstable();
         assert_eq!(tris, all);
         assert!(!t.rim_bonds.is_empty());
+    }
+
+    /// The runs of each block list exactly the block's hinges, with the beads the hinges have,
+    /// and at the paper's size almost every hinge sits in a run of eight or more.
+    #[test]
+    fn hinge_runs_cover_each_block_exactly() {
+        for r in [1.0, 2.5, 9.5, 30.9] {
+            let s = Sheet::disc(r);
+            let t = &s.topology;
+            for (c, class) in t.hinge_blocks.classes.iter().enumerate() {
+                assert_eq!(class.len(), t.hinge_run_blocks.classes[c].len());
+                for (block, runs) in class.iter().zip(&t.hinge_run_blocks.classes[c]) {
+                    let mut seen = Vec::new();
+                    for run in &t.hinge_runs[runs.clone()] {
+                        assert!(run.len >= 1);
+                        for k in 0..run.len {
+                            let h = run.hinge(k);
+                            assert_eq!(t.hinges[h], run.beads.map(|b| b + k));
+                            seen.push(h);
+                        }
+                    }
+                    seen.sort_unstable();
+                    assert_eq!(seen, block.clone().collect::<Vec<_>>());
+                }
+            }
+        }
+        let s = Sheet::disc(130.9);
+        let t = &s.topology;
+        let long: usize = t.hinge_runs.iter().map(|r| (r.len as usize / 8) * 8).sum();
+        let share = long as f64 / t.hinges.len() as f64;
+        assert!(share > 0.9, "{share} of the hinges in chunks of eight");
     }
 
     #[test]
