@@ -340,8 +340,8 @@ impl HingeLoop<'_> {
         }
         // dE/dθ = κ̃ sin(θ − θ_p).
         if self.elastic {
-            for l in 0..LANES {
-                de[l] = self.kappa * lanes.sin[l];
+            for (de, &sin) in de.iter_mut().zip(&lanes.sin) {
+                *de = self.kappa * sin;
             }
         } else {
             let (tp, yn) = self.state;
@@ -360,9 +360,9 @@ impl HingeLoop<'_> {
                 de[l] = self.kappa * (sin * cp - cos * sp);
             }
         }
-        for l in 0..LANES {
-            for k in 0..4 {
-                t[k].set(l, lanes.grad[k].get(l) * de[l]);
+        for (l, &de) in de.iter().enumerate() {
+            for (t, grad) in t.iter_mut().zip(&lanes.grad) {
+                t.set(l, grad.get(l) * de);
             }
         }
         if let Some(k) = self.springs {

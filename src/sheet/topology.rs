@@ -199,6 +199,7 @@ impl Topology {
 
     /// This topology with hinge `h` as its only hinge (owning no triangle), in one block: what
     /// a test of one hinge's force needs, with every index structure consistent.
+    #[allow(clippy::single_range_in_vec_init)] // one block, holding hinge 0
     pub fn with_only_hinge(&self, h: usize) -> Topology {
         let hinge = self.hinges[h];
         Topology {
