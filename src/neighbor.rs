@@ -26,8 +26,9 @@ pub struct NeighborList {
     bucket_of: Vec<u32>,
     bucket_start: Vec<u32>,
     order: Vec<u32>,
-    /// Positions in bucket order.
-    sorted_x: Vec<Vec3>,
+    /// Positions in bucket order, one array per coordinate (the AVX-512 candidate test reads
+    /// eight at a time).
+    sorted_x: [Vec<f64>; 3],
     /// Number of builds so far.
     pub builds: u64,
 }
@@ -82,7 +83,7 @@ impl NeighborList {
             bucket_of: Vec::new(),
             bucket_start: Vec::new(),
             order: Vec::new(),
-            sorted_x: Vec::new(),
+            sorted_x: [Vec::new(), Vec::new(), Vec::new()],
             builds: 0,
         }
     }
@@ -153,15 +154,19 @@ impl NeighborList {
             *slot += 1;
         }
         let order = &self.order;
-        self.sorted_x.resize(n, Vec3::ZERO);
-        self.sorted_x
-            .par_iter_mut()
-            .with_min_len(crate::par::CHUNK)
-            .enumerate()
-            .for_each(|(k, p)| *p = x[order[k] as usize]);
+        for (d, col) in self.sorted_x.iter_mut().enumerate() {
+            col.resize(n, 0.0);
+            col.par_iter_mut()
+                .with_min_len(crate::par::CHUNK)
+                .enumerate()
+                .for_each(|(k, p)| *p = x[order[k] as usize][d]);
+        }
 
         let reach2 = reach * reach;
-        let (bstart, xs) = (&self.bucket_start, &self.sorted_x);
+        let (bstart, [sx, sy, sz]) = (&self.bucket_start, &self.sorted_x);
+        #[cfg(target_arch = "x86_64")]
+        let avx512 = std::arch::is_x86_feature_detected!("avx512f")
+            && std::arch::is_x86_feature_detected!("avx512vl");
         // Per chunk of sorted positions: the list length of each, and the lists.
         let chunks: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(crate::par::CHUNK))
             .into_par_iter()
@@ -175,7 +180,7 @@ impl NeighborList {
                 let mut cell = None;
                 for k in lo..hi {
                     let i = order[k] as usize;
-                    let xi = xs[k];
+                    let xi = Vec3::new(sx[k], sy[k], sz[k]);
                     let ci = cell_of(xi, inv);
                     if cell != Some(ci) {
                         cell = Some(ci);
@@ -211,20 +216,53 @@ impl NeighborList {
                     let dst = out.spare_capacity_mut().as_mut_ptr();
                     for &(s, e) in &ranges[..nranges] {
                         let (s, e) = (s as usize, e as usize);
-                        let (xr, jr) = (&xs[s..e], &order[s..e]);
-                        for (xm, &j) in xr.iter().zip(jr) {
-                            // SAFETY: at most `total` writes past `before`, all reserved.
-                            unsafe { (*dst.add(len - before)).write(j) };
-                            len += usize::from((*xm - xi).length_squared() < reach2);
+                        #[cfg(target_arch = "x86_64")]
+                        if avx512 {
+                            // SAFETY: s..e lies in the arrays (a bucket's range); at most e − s
+                            // writes, reserved; the CPU has AVX-512F and VL.
+                            len += unsafe {
+                                within_reach_avx512(
+                                    [&sx[s..e], &sy[s..e], &sz[s..e]],
+                                    &order[s..e],
+                                    xi,
+                                    reach2,
+                                    dst.add(len - before) as *mut u32,
+                                )
+                            };
+                            continue;
                         }
+                        // SAFETY: at most e − s writes past `len`, all reserved.
+                        len += unsafe {
+                            within_reach(
+                                [&sx[s..e], &sy[s..e], &sz[s..e]],
+                                &order[s..e],
+                                xi,
+                                reach2,
+                                dst.add(len - before) as *mut u32,
+                            )
+                        };
                     }
                     // SAFETY: the first `len - before` spare slots were written.
                     unsafe { out.set_len(len) };
+                    // The bead and its bonded partners (six at most on the lattice), padded:
+                    // one vector compare per kept candidate instead of a search.
+                    let bonded = topo.bonded(i);
+                    let mut skip = [u32::MAX; 8];
+                    skip[0] = i as u32;
+                    let few = bonded.len() < skip.len();
+                    if few {
+                        skip[1..=bonded.len()].copy_from_slice(bonded);
+                    }
                     let mut kept = before;
                     for m in before..len {
                         let j = out[m];
                         out[kept] = j;
-                        kept += usize::from(j as usize != i && !topo.is_bonded(i, j));
+                        let drop = if few {
+                            skip.iter().fold(false, |d, &s| d | (s == j))
+                        } else {
+                            j as usize == i || topo.is_bonded(i, j)
+                        };
+                        kept += usize::from(!drop);
                     }
                     out.truncate(kept);
                     out[before..].sort_unstable();
@@ -285,8 +323,87 @@ impl NeighborList {
         self.x_ref.capacity() * 24
             + (self.start.capacity() + self.list.capacity()) * 4
             + (self.bucket_of.capacity() + self.bucket_start.capacity() + self.order.capacity()) * 4
-            + self.sorted_x.capacity() * 24
+            + self.sorted_x.iter().map(Vec::capacity).sum::<usize>() * 8
     }
+}
+
+/// Writes to `dst`, in order, the `order` entries of the positions (`pos`, one slice per
+/// coordinate) within √`reach2` of `xi`, and returns how many. Every candidate is written and
+/// kept only if within reach: no branch on the distance test, which fails for most candidates
+/// in no predictable pattern.
+///
+/// # Safety
+/// `dst` must have room for `order.len()` entries.
+#[inline(always)]
+unsafe fn within_reach(
+    pos: [&[f64]; 3],
+    order: &[u32],
+    xi: Vec3,
+    reach2: f64,
+    dst: *mut u32,
+) -> usize {
+    let [px, py, pz] = pos;
+    let mut written = 0;
+    for (q, &j) in order.iter().enumerate() {
+        // SAFETY: written ≤ q < order.len().
+        unsafe { *dst.add(written) = j };
+        let d = Vec3::new(px[q], py[q], pz[q]) - xi;
+        written += usize::from(d.length_squared() < reach2);
+    }
+    written
+}
+
+/// [`within_reach`] eight candidates per vector: its result exactly (the same subtractions,
+/// products and sums, unfused, and the same ordered comparison).
+///
+/// # Safety
+/// `dst` must have room for `order.len()` entries; the CPU must have AVX-512F and AVX-512VL;
+/// the three coordinate slices must be as long as `order`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl")]
+unsafe fn within_reach_avx512(
+    pos: [&[f64]; 3],
+    order: &[u32],
+    xi: Vec3,
+    reach2: f64,
+    dst: *mut u32,
+) -> usize {
+    use std::arch::x86_64::*;
+    let n = order.len();
+    assert!(pos.iter().all(|c| c.len() == n));
+    let (cx, cy, cz) = (
+        _mm512_set1_pd(xi.x),
+        _mm512_set1_pd(xi.y),
+        _mm512_set1_pd(xi.z),
+    );
+    let r2 = _mm512_set1_pd(reach2);
+    let mut written = 0;
+    let mut p = 0;
+    while p < n {
+        let valid: __mmask8 = if n - p >= 8 {
+            0xff
+        } else {
+            (1u8 << (n - p)) - 1
+        };
+        // SAFETY: masked loads touch only the valid lanes, inside the slices; the stores go to
+        // the caller's room, `written` + popcount ≤ n.
+        unsafe {
+            let load = |c: &[f64]| _mm512_maskz_loadu_pd(valid, c.as_ptr().add(p));
+            let dx = _mm512_sub_pd(load(pos[0]), cx);
+            let dy = _mm512_sub_pd(load(pos[1]), cy);
+            let dz = _mm512_sub_pd(load(pos[2]), cz);
+            let d2 = _mm512_add_pd(
+                _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)),
+                _mm512_mul_pd(dz, dz),
+            );
+            let near = _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(valid, d2, r2);
+            let j = _mm256_maskz_loadu_epi32(valid, order.as_ptr().add(p) as *const i32);
+            _mm256_mask_compressstoreu_epi32(dst.add(written) as *mut i32, near, j);
+            written += near.count_ones() as usize;
+        }
+        p += 8;
+    }
+    written
 }
 
 #[cfg(test)]
@@ -321,6 +438,57 @@ mod tests {
                 })
                 .collect();
             assert_eq!(nl.neighbors(i), &brute[..], "bead {i}");
+        }
+    }
+
+    /// The AVX-512 candidate test (where the CPU has it) keeps exactly what the portable one
+    /// keeps, for ranges of every length around the vector width, candidates on the boundary
+    /// included.
+    #[test]
+    fn vector_candidate_test_matches_the_portable_one() {
+        let mut seed = 7u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let xi = Vec3::new(0.1, -0.2, 0.05);
+        for len in 0..40 {
+            let mut pos = [vec![0.0; len], vec![0.0; len], vec![0.0; len]];
+            for q in 0..len {
+                for c in &mut pos {
+                    c[q] = rnd() * 3.0;
+                }
+            }
+            if len > 3 {
+                // Exactly at reach: not kept (strict comparison).
+                pos[0][3] = xi.x + 1.25;
+                pos[1][3] = xi.y;
+                pos[2][3] = xi.z;
+            }
+            let order: Vec<u32> = (0..len as u32).map(|q| 1000 + 3 * q).collect();
+            let reach2 = 1.25f64 * 1.25;
+            let view = [&pos[0][..], &pos[1][..], &pos[2][..]];
+            let mut a = vec![0u32; len];
+            // SAFETY: room for len entries.
+            let na = unsafe { within_reach(view, &order, xi, reach2, a.as_mut_ptr()) };
+            let brute: Vec<u32> = (0..len)
+                .filter(|&q| {
+                    (Vec3::new(pos[0][q], pos[1][q], pos[2][q]) - xi).length_squared() < reach2
+                })
+                .map(|q| order[q])
+                .collect();
+            assert_eq!(&a[..na], &brute[..]);
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx512f")
+                && std::arch::is_x86_feature_detected!("avx512vl")
+            {
+                let mut b = vec![0u32; len];
+                // SAFETY: room for len entries; the CPU has the features.
+                let nb = unsafe { within_reach_avx512(view, &order, xi, reach2, b.as_mut_ptr()) };
+                assert_eq!(&b[..nb], &brute[..], "length {len}");
+            }
         }
     }
 }
