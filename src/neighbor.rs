@@ -214,34 +214,21 @@ impl NeighborList {
                     out.reserve(total);
                     let mut len = before;
                     let dst = out.spare_capacity_mut().as_mut_ptr();
-                    for &(s, e) in &ranges[..nranges] {
-                        let (s, e) = (s as usize, e as usize);
+                    let cand = &ranges[..nranges];
+                    let pos = [&sx[..], &sy[..], &sz[..]];
+                    let dst = dst as *mut u32;
+                    // SAFETY: every range lies in the arrays (a bucket's); at most `total`
+                    // writes, reserved; the AVX-512 path only where the CPU has it.
+                    len += unsafe {
                         #[cfg(target_arch = "x86_64")]
                         if avx512 {
-                            // SAFETY: s..e lies in the arrays (a bucket's range); at most e − s
-                            // writes, reserved; the CPU has AVX-512F and VL.
-                            len += unsafe {
-                                within_reach_avx512(
-                                    [&sx[s..e], &sy[s..e], &sz[s..e]],
-                                    &order[s..e],
-                                    xi,
-                                    reach2,
-                                    dst.add(len - before) as *mut u32,
-                                )
-                            };
-                            continue;
+                            within_reach_avx512(cand, pos, order, xi, reach2, dst)
+                        } else {
+                            within_reach(cand, pos, order, xi, reach2, dst)
                         }
-                        // SAFETY: at most e − s writes past `len`, all reserved.
-                        len += unsafe {
-                            within_reach(
-                                [&sx[s..e], &sy[s..e], &sz[s..e]],
-                                &order[s..e],
-                                xi,
-                                reach2,
-                                dst.add(len - before) as *mut u32,
-                            )
-                        };
-                    }
+                        #[cfg(not(target_arch = "x86_64"))]
+                        within_reach(cand, pos, order, xi, reach2, dst)
+                    };
                     // SAFETY: the first `len - before` spare slots were written.
                     unsafe { out.set_len(len) };
                     // The bead and its bonded partners (six at most on the lattice), padded:
@@ -251,7 +238,13 @@ impl NeighborList {
                     skip[0] = i as u32;
                     let few = bonded.len() < skip.len();
                     if few {
-                        skip[1..=bonded.len()].copy_from_slice(bonded);
+                        // Element by element (a slice copy here became a memcpy call per bead,
+                        // a tenth of a flat sheet's step).
+                        for k in 0..skip.len() - 1 {
+                            if k < bonded.len() {
+                                skip[k + 1] = bonded[k];
+                            }
+                        }
                     }
                     let mut kept = before;
                     for m in before..len {
@@ -327,15 +320,16 @@ impl NeighborList {
     }
 }
 
-/// Writes to `dst`, in order, the `order` entries of the positions (`pos`, one slice per
-/// coordinate) within √`reach2` of `xi`, and returns how many. Every candidate is written and
-/// kept only if within reach: no branch on the distance test, which fails for most candidates
-/// in no predictable pattern.
+/// Writes to `dst`, in order, the `order` entries of the candidates `ranges` (index ranges into
+/// `pos`, one slice per coordinate, and `order`) within √`reach2` of `xi`, and returns how
+/// many. Every candidate is written and kept only if within reach: no branch on the distance
+/// test, which fails for most candidates in no predictable pattern.
 ///
 /// # Safety
-/// `dst` must have room for `order.len()` entries.
+/// `dst` must have room for all the ranges' candidates.
 #[inline(always)]
 unsafe fn within_reach(
+    ranges: &[(u32, u32)],
     pos: [&[f64]; 3],
     order: &[u32],
     xi: Vec3,
@@ -344,11 +338,13 @@ unsafe fn within_reach(
 ) -> usize {
     let [px, py, pz] = pos;
     let mut written = 0;
-    for (q, &j) in order.iter().enumerate() {
-        // SAFETY: written ≤ q < order.len().
-        unsafe { *dst.add(written) = j };
-        let d = Vec3::new(px[q], py[q], pz[q]) - xi;
-        written += usize::from(d.length_squared() < reach2);
+    for &(s, e) in ranges {
+        for q in s as usize..e as usize {
+            // SAFETY: one write per candidate, within the caller's room.
+            unsafe { *dst.add(written) = order[q] };
+            let d = Vec3::new(px[q], py[q], pz[q]) - xi;
+            written += usize::from(d.length_squared() < reach2);
+        }
     }
     written
 }
@@ -357,11 +353,11 @@ unsafe fn within_reach(
 /// products and sums, unfused, and the same ordered comparison).
 ///
 /// # Safety
-/// `dst` must have room for `order.len()` entries; the CPU must have AVX-512F and AVX-512VL;
-/// the three coordinate slices must be as long as `order`.
+/// As for [`within_reach`]; the CPU must have AVX-512F and AVX-512VL.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512vl")]
 unsafe fn within_reach_avx512(
+    ranges: &[(u32, u32)],
     pos: [&[f64]; 3],
     order: &[u32],
     xi: Vec3,
@@ -369,8 +365,6 @@ unsafe fn within_reach_avx512(
     dst: *mut u32,
 ) -> usize {
     use std::arch::x86_64::*;
-    let n = order.len();
-    assert!(pos.iter().all(|c| c.len() == n));
     let (cx, cy, cz) = (
         _mm512_set1_pd(xi.x),
         _mm512_set1_pd(xi.y),
@@ -378,30 +372,35 @@ unsafe fn within_reach_avx512(
     );
     let r2 = _mm512_set1_pd(reach2);
     let mut written = 0;
-    let mut p = 0;
-    while p < n {
-        let valid: __mmask8 = if n - p >= 8 {
-            0xff
-        } else {
-            (1u8 << (n - p)) - 1
-        };
-        // SAFETY: masked loads touch only the valid lanes, inside the slices; the stores go to
-        // the caller's room, `written` + popcount ≤ n.
-        unsafe {
-            let load = |c: &[f64]| _mm512_maskz_loadu_pd(valid, c.as_ptr().add(p));
-            let dx = _mm512_sub_pd(load(pos[0]), cx);
-            let dy = _mm512_sub_pd(load(pos[1]), cy);
-            let dz = _mm512_sub_pd(load(pos[2]), cz);
-            let d2 = _mm512_add_pd(
-                _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)),
-                _mm512_mul_pd(dz, dz),
-            );
-            let near = _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(valid, d2, r2);
-            let j = _mm256_maskz_loadu_epi32(valid, order.as_ptr().add(p) as *const i32);
-            _mm256_mask_compressstoreu_epi32(dst.add(written) as *mut i32, near, j);
-            written += near.count_ones() as usize;
+    for &(s, e) in ranges {
+        let (s, e) = (s as usize, e as usize);
+        let (px, py, pz, jr) = (&pos[0][s..e], &pos[1][s..e], &pos[2][s..e], &order[s..e]);
+        let n = jr.len();
+        let mut p = 0;
+        while p < n {
+            let valid: __mmask8 = if n - p >= 8 {
+                0xff
+            } else {
+                (1u8 << (n - p)) - 1
+            };
+            // SAFETY: masked loads touch only the valid lanes, inside the slices; the stores
+            // go to the caller's room (one entry at most per candidate).
+            unsafe {
+                let load = |c: &[f64]| _mm512_maskz_loadu_pd(valid, c.as_ptr().add(p));
+                let dx = _mm512_sub_pd(load(px), cx);
+                let dy = _mm512_sub_pd(load(py), cy);
+                let dz = _mm512_sub_pd(load(pz), cz);
+                let d2 = _mm512_add_pd(
+                    _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)),
+                    _mm512_mul_pd(dz, dz),
+                );
+                let near = _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(valid, d2, r2);
+                let j = _mm256_maskz_loadu_epi32(valid, jr.as_ptr().add(p) as *const i32);
+                _mm256_mask_compressstoreu_epi32(dst.add(written) as *mut i32, near, j);
+                written += near.count_ones() as usize;
+            }
+            p += 8;
         }
-        p += 8;
     }
     written
 }
@@ -472,7 +471,8 @@ mod tests {
             let view = [&pos[0][..], &pos[1][..], &pos[2][..]];
             let mut a = vec![0u32; len];
             // SAFETY: room for len entries.
-            let na = unsafe { within_reach(view, &order, xi, reach2, a.as_mut_ptr()) };
+            let ranges = [(0, len as u32 / 3), (len as u32 / 3, len as u32)];
+            let na = unsafe { within_reach(&ranges, view, &order, xi, reach2, a.as_mut_ptr()) };
             let brute: Vec<u32> = (0..len)
                 .filter(|&q| {
                     (Vec3::new(pos[0][q], pos[1][q], pos[2][q]) - xi).length_squared() < reach2
@@ -486,7 +486,9 @@ mod tests {
             {
                 let mut b = vec![0u32; len];
                 // SAFETY: room for len entries; the CPU has the features.
-                let nb = unsafe { within_reach_avx512(view, &order, xi, reach2, b.as_mut_ptr()) };
+                let nb = unsafe {
+                    within_reach_avx512(&ranges, view, &order, xi, reach2, b.as_mut_ptr())
+                };
                 assert_eq!(&b[..nb], &brute[..], "length {len}");
             }
         }
