@@ -14,7 +14,12 @@
 //!
 //! # Discretisation
 //! 1. Grid: cubic voxels of edge `voxel` (default h/4), an odd number n = 2m + 1 per axis with a
-//!    voxel centre at the origin, centres at (i − m)·voxel, covering the cube [−R, R]³.
+//!    voxel centre at the origin, centres at (i − m)·voxel, covering the cube [−R, R]³. Only a box
+//!    of it around the beads is allocated: the beads' bounding box widened by r_p + h/2 + 2 voxels
+//!    and then by 2D + 1 voxels (D = the dilation's reach, ⌊r_p/voxel + 1/4⌋), clipped to the
+//!    cube. Outside the box the beads block nothing, every free voxel is reached (see `compute`
+//!    for the argument), and the void is that of the empty wall, counted column by column; the
+//!    counts are exactly those of the whole cube (tested).
 //! 2. A voxel centre c is a *free probe centre* if |c| ≤ R − r_p and |c − x_b| ≥ r_p + h/2 for
 //!    every bead b (marked bead by bead, touching only the voxels near each bead).
 //! 3. Reachable probe centres: 6-connected flood fill over free voxels, seeded at the free voxels
@@ -34,14 +39,15 @@
 //! reached by the discretised probe.
 //!
 //! # Cost
-//! O(N·(r_p + h/2)³/voxel³ + voxels) time; memory one byte per voxel of the (2m+1)³ grid when
-//! (r_p/voxel + 1/4)² < 254 (default: 22.04), otherwise two or four bytes per voxel. The flood fill is
-//! serial (breadth-first, queue holds only the front); all other steps run in parallel.
+//! O(N·(r_p + h/2)³/voxel³ + B + n²) time, B the voxels of the box, n² the wall cube's columns;
+//! memory one byte per voxel of the box when (r_p/voxel + 1/4)² < 254 (default: 22.04), otherwise
+//! two or four bytes per voxel. The flood fill is serial (breadth-first, queue holds only the
+//! front); all other steps run in parallel.
 //!
 //! # Errors
 //! [`void_volume`] and [`void_cross_section`] return [`VoidError`] for non-positive or non-finite
 //! sizes, `voxel > probe_radius`, `r_wall ≤ probe_radius`, non-finite bead positions, or a grid
-//! of more than [`MAX_VOXELS`] voxels.
+//! of more than [`MAX_VOXELS`] voxels and columns.
 
 use std::collections::VecDeque;
 
@@ -59,7 +65,7 @@ use crate::Vec3;
 /// are within ±0.4 % at every voxel from h/4 to h/16. It vanishes as voxel → 0.
 pub const DILATION_SLACK: f64 = 0.25;
 
-/// Largest grid (voxels in the cube) accepted.
+/// Largest grid accepted: voxels of the allocated box plus columns of the wall cube.
 pub const MAX_VOXELS: u64 = 2_000_000_000;
 
 /// Cross-section cell: centre outside the wall.
@@ -109,8 +115,10 @@ pub struct VoidVolume {
     pub reached_centre_volume: f64,
     /// Voxel edge used.
     pub voxel: f64,
-    /// Grid size (voxels along x, y, z).
+    /// Size of the wall cube's grid (voxels along x, y, z; odd, a voxel centre at the origin).
     pub grid: [usize; 3],
+    /// Size of the box of that grid actually allocated around the beads (see [`void_volume`]).
+    pub box_grid: [usize; 3],
 }
 
 /// A z = 0 cross-section of the classification, for pictures.
@@ -146,14 +154,14 @@ pub enum VoidError {
     NonFiniteBead { index: usize },
     /// The grid would be too large.
     #[error(
-        "void grid of {n}³ = {voxels} voxels exceeds the limit of {MAX_VOXELS}; use a larger voxel"
+        "void grid of {voxels} voxels and columns (wall cube {n}³) exceeds the limit of {MAX_VOXELS}; use a larger voxel"
     )]
     GridTooLarge { n: u64, voxels: u64 },
 }
 
 /// Computes ΔV_void of beads `x` inside the wall of radius `r_wall` (see the module doc).
 pub fn void_volume(x: &[Vec3], r_wall: f64, opts: &VoidOptions) -> Result<VoidVolume, VoidError> {
-    Ok(compute(x, r_wall, opts, false)?.0)
+    Ok(compute(x, r_wall, opts, false, false)?.0)
 }
 
 /// As [`void_volume`], and also returns the z = 0 cross-section of void / bead / other cells.
@@ -162,27 +170,29 @@ pub fn void_cross_section(
     r_wall: f64,
     opts: &VoidOptions,
 ) -> Result<CrossSection, VoidError> {
-    let (volume, slice) = compute(x, r_wall, opts, true)?;
+    let (volume, slice) = compute(x, r_wall, opts, true, false)?;
     let n = volume.grid[0];
     let m = (n / 2) as i64;
     let v = opts.voxel;
     let mut cells = slice.expect("slice requested");
     // Mark bead cells (pixel centre strictly inside a bead) at z = 0.
     let rb = opts.bead_radius;
+    let whole = Span { lo: -m, hi: m };
     for p in x.iter().filter(|p| p.z.abs() < rb) {
         let rem_z = rb * rb - p.z * p.z;
-        let (jlo, jhi) = index_range(p.y, rem_z.sqrt(), v, m, n);
-        for j in jlo..=jhi {
-            let dy = (j as i64 - m) as f64 * v - p.y;
+        let (jlo, jhi) = offset_range(p.y, rem_z.sqrt(), v, whole);
+        for dj in jlo..=jhi {
+            let dy = dj as f64 * v - p.y;
             let rem = rem_z - dy * dy;
             if rem <= 0.0 {
                 continue;
             }
-            let (ilo, ihi) = index_range(p.x, rem.sqrt(), v, m, n);
-            for i in ilo..=ihi {
-                let dx = (i as i64 - m) as f64 * v - p.x;
-                if dx * dx + dy * dy + p.z * p.z < rb * rb && cells[j * n + i] != CELL_OUTSIDE {
-                    cells[j * n + i] = CELL_BEAD;
+            let (ilo, ihi) = offset_range(p.x, rem.sqrt(), v, whole);
+            for di in ilo..=ihi {
+                let dx = di as f64 * v - p.x;
+                let cell = &mut cells[(dj + m) as usize * n + (di + m) as usize];
+                if dx * dx + dy * dy + p.z * p.z < rb * rb && *cell != CELL_OUTSIDE {
+                    *cell = CELL_BEAD;
                 }
             }
         }
@@ -243,23 +253,102 @@ fn check_pos(name: &'static str, value: f64) -> Result<(), VoidError> {
     }
 }
 
-/// Voxel index range [lo, hi] (clamped to the grid) of centres (i − m)·v within (c − s, c + s),
-/// possibly one too wide on each side (callers check exactly).
-fn index_range(c: f64, s: f64, v: f64, m: i64, n: usize) -> (usize, usize) {
-    let lo = ((c - s) / v).floor() as i64 + m;
-    let hi = ((c + s) / v).ceil() as i64 + m;
-    let lo = lo.clamp(0, n as i64 - 1) as usize;
-    let hi = hi.clamp(0, n as i64 - 1) as usize;
-    (lo, hi)
+/// An inclusive range [lo, hi] of voxel offsets (voxel centre d·voxel) along one axis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Span {
+    lo: i64,
+    hi: i64,
+}
+
+impl Span {
+    fn len(self) -> usize {
+        (self.hi - self.lo + 1) as usize
+    }
+    fn contains(self, d: i64) -> bool {
+        self.lo <= d && d <= self.hi
+    }
+    /// Widened by `by` on each side, clipped to [−m, m].
+    fn grow(self, by: i64, m: i64) -> Span {
+        Span {
+            lo: (self.lo - by).max(-m),
+            hi: (self.hi + by).min(m),
+        }
+    }
+    /// Number of offsets of [−h, h] (h ≥ 0) inside the span.
+    fn overlap(self, h: i64) -> u64 {
+        let lo = self.lo.max(-h);
+        let hi = self.hi.min(h);
+        if hi >= lo {
+            (hi - lo + 1) as u64
+        } else {
+            0
+        }
+    }
+}
+
+/// Offsets [lo, hi] (clamped to `span`) of voxel centres d·v within (c − s, c + s), possibly one
+/// too wide on each side (callers check exactly).
+fn offset_range(c: f64, s: f64, v: f64, span: Span) -> (i64, i64) {
+    let lo = ((c - s) / v).floor() as i64;
+    let hi = ((c + s) / v).ceil() as i64;
+    (lo.clamp(span.lo, span.hi), hi.clamp(span.lo, span.hi))
+}
+
+/// Largest k ≥ 0 with q + k² ≤ r2 (compared as f64, like every radius test here), or −1 if
+/// q > r2: the half-height of the column at squared in-plane offset q of the discrete ball r2.
+fn half_height(q: i64, r2: f64) -> i64 {
+    if q as f64 > r2 {
+        return -1;
+    }
+    let mut k = (r2 - q as f64).max(0.0).sqrt().floor() as i64;
+    while ((q + (k + 1) * (k + 1)) as f64) <= r2 {
+        k += 1;
+    }
+    while k > 0 && ((q + k * k) as f64) > r2 {
+        k -= 1;
+    }
+    k
+}
+
+/// The voxel grid actually allocated: the wall cube's offsets restricted to `boxed`, with the
+/// sub-box `core` where the void is read off the distance transform (see [`compute`]).
+struct Region {
+    boxed: [Span; 3],
+    core: [Span; 3],
+    dims: [usize; 3],
 }
 
 /// The whole pipeline; returns the volumes and, if asked, the z = 0 slice (outside / void /
 /// other, beads not yet marked).
+///
+/// Only a box around the beads is allocated. Let I be the box of offsets (inclusive) that holds
+/// every voxel centre within `probe_radius + bead_radius` of a bead (those near the wall only),
+/// widened by one voxel, and D the largest integer with D² ≤ kmax (the dilation's reach in
+/// voxels). The grid is the box B = I widened by 2D + 1 (clipped to the wall cube); the void is
+/// read off the distance transform in the core C = I widened by D, and counted per column
+/// outside C. This gives exactly the counts of the whole-cube grid (`full`, kept for the tests),
+/// because:
+///
+/// * No bead blocks a voxel outside I, so there the free voxels are those of the discrete ball
+///   E = {|c| ≤ R − r_p}. Each of them is reached: it lies beyond I along some axis a, and the
+///   voxels from it outwards along a (away from I) are all in E (a column of E is an interval)
+///   and outside I, hence free, up to the column's last voxel d, whose neighbour is outside E, so
+///   |d| > R − r_p − voxel: a seed of the outer shell. So the flood fill in B, seeded with the
+///   shell and with every free voxel of B outside I, reaches in B exactly what the full grid's
+///   does (a path from a seed into I enters I from a free voxel of B \ I, which is seeded).
+/// * For q in C every voxel within the reach D of q lies in B, so the transform in B is exact
+///   there. For q outside C every voxel within D of q lies outside I, where the reached set is E:
+///   q is void iff it is inside the wall and within D of E, i.e. iff it is void for the empty
+///   wall. Per column (i, j) that set is the interval |k| ≤ W(i, j) = max over in-plane offsets
+///   (a, b) with a² + b² ≤ kmax of (E's half-height at (i − a, j − b)) + ⌊√(kmax − a² − b²)⌋
+///   (each term is an interval symmetric about k = 0), cut to the wall's column.
+/// * Free and reached voxels outside B are all of E there, counted per column too.
 fn compute(
     x: &[Vec3],
     r_wall: f64,
     opts: &VoidOptions,
     want_slice: bool,
+    full: bool,
 ) -> Result<(VoidVolume, Option<Vec<u8>>), VoidError> {
     check_pos("probe_radius", opts.probe_radius)?;
     check_pos("voxel", opts.voxel)?;
@@ -291,13 +380,14 @@ fn compute(
     let v = opts.voxel;
     let m_f = (r_wall / v - 0.5).ceil().max(0.0);
     let n_u64 = 2 * (m_f as u64) + 1;
-    let voxels = n_u64.saturating_mul(n_u64).saturating_mul(n_u64);
-    if m_f > 1e7 || voxels > MAX_VOXELS {
-        return Err(VoidError::GridTooLarge { n: n_u64, voxels });
+    if m_f > 1e7 {
+        return Err(VoidError::GridTooLarge {
+            n: n_u64,
+            voxels: n_u64.saturating_mul(n_u64).saturating_mul(n_u64),
+        });
     }
     let m = m_f as i64;
     let n = n_u64 as usize;
-    let nn = n * n;
 
     // Squared radii in voxel units (compared with integer squared offsets).
     let r_probe = r_wall - opts.probe_radius;
@@ -310,116 +400,166 @@ fn compute(
     };
     let wall2 = (r_wall / v).powi(2);
     let rb = opts.probe_radius + opts.bead_radius;
+    let kmax = ((opts.probe_radius / v + DILATION_SLACK).powi(2) * (1.0 + 1e-12)).floor() as u64;
+    let reach = half_height(0, kmax as f64);
+
+    // --- The region: the beads' box I, the core C and the allocated box B. ---
+    let touches = |p: &Vec3| p.length_squared() < (r_probe + rb + v).powi(2);
+    let whole = Span { lo: -m, hi: m };
+    let inner: [Span; 3] = if full {
+        [whole; 3]
+    } else {
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for p in x.iter().filter(|p| touches(p)) {
+            for a in 0..3 {
+                lo[a] = lo[a].min(p[a]);
+                hi[a] = hi[a].max(p[a]);
+            }
+        }
+        std::array::from_fn(|a| {
+            if lo[a] > hi[a] {
+                // No bead near the wall's inside: any box will do.
+                Span { lo: 0, hi: 0 }
+            } else {
+                Span {
+                    lo: (((lo[a] - rb) / v).floor() as i64 - 1).clamp(-m, m),
+                    hi: (((hi[a] + rb) / v).ceil() as i64 + 1).clamp(-m, m),
+                }
+            }
+        })
+    };
+    let region = {
+        let boxed = inner.map(|s| s.grow(2 * reach + 1, m));
+        Region {
+            boxed,
+            core: inner.map(|s| s.grow(reach, m)),
+            dims: boxed.map(Span::len),
+        }
+    };
+    let [nx, ny, nz] = region.dims;
+    let box_voxels = (nx as u64) * (ny as u64) * (nz as u64);
+    let voxels = box_voxels + n_u64 * n_u64;
+    if voxels > MAX_VOXELS {
+        return Err(VoidError::GridTooLarge { n: n_u64, voxels });
+    }
+    let nxy = nx * ny;
+    let [bxs, bys, bzs] = region.boxed;
 
     // --- Step 2: free probe centres. Beads binned by the z slabs they touch. ---
-    let mut bin_count = vec![0usize; n + 1];
-    let slab_range = |p: &Vec3| index_range(p.z, rb, v, m, n);
-    let touches = |p: &Vec3| p.length_squared() < (r_probe + rb + v).powi(2);
+    let mut bin_count = vec![0usize; nz + 1];
+    let slab_range = |p: &Vec3| offset_range(p.z, rb, v, bzs);
     for p in x.iter().filter(|p| touches(p)) {
         let (lo, hi) = slab_range(p);
         for k in lo..=hi {
-            bin_count[k + 1] += 1;
+            bin_count[(k - bzs.lo) as usize + 1] += 1;
         }
     }
-    for k in 0..n {
+    for k in 0..nz {
         bin_count[k + 1] += bin_count[k];
     }
-    let mut bins = vec![0u32; bin_count[n]];
+    let mut bins = vec![0u32; bin_count[nz]];
     {
         let mut fill = bin_count.clone();
         for (b, p) in x.iter().enumerate().filter(|(_, p)| touches(p)) {
             let (lo, hi) = slab_range(p);
             for k in lo..=hi {
-                bins[fill[k]] = b as u32;
-                fill[k] += 1;
+                let kb = (k - bzs.lo) as usize;
+                bins[fill[kb]] = b as u32;
+                fill[kb] += 1;
             }
         }
     }
-    let mut state = vec![BLOCKED; n * nn];
-    state.par_chunks_mut(nn).enumerate().for_each(|(k, slab)| {
-        let dk = k as i64 - m;
-        if (dk * dk) as f64 > probe2 {
-            return;
-        }
-        for j in 0..n {
-            let dj = j as i64 - m;
-            let q = dk * dk + dj * dj;
-            if q as f64 > probe2 {
-                continue;
-            }
-            let row = &mut slab[j * n..(j + 1) * n];
-            for (i, s) in row.iter_mut().enumerate() {
-                let di = i as i64 - m;
-                if ((q + di * di) as f64) <= probe2 {
-                    *s = FREE;
-                }
-            }
-        }
-        let zk = dk as f64 * v;
-        for &b in &bins[bin_count[k]..bin_count[k + 1]] {
-            let p = x[b as usize];
-            let dz = zk - p.z;
-            let rem_z = rb * rb - dz * dz;
-            if rem_z <= 0.0 {
-                continue;
-            }
-            let (jlo, jhi) = index_range(p.y, rem_z.sqrt(), v, m, n);
-            for j in jlo..=jhi {
-                let dy = (j as i64 - m) as f64 * v - p.y;
-                let rem = rem_z - dy * dy;
-                if rem <= 0.0 {
+    let mut state = vec![BLOCKED; nx * ny * nz];
+    state
+        .par_chunks_mut(nxy)
+        .enumerate()
+        .for_each(|(kb, slab)| {
+            let dk = bzs.lo + kb as i64;
+            for (jb, row) in slab.chunks_mut(nx).enumerate() {
+                let dj = bys.lo + jb as i64;
+                let h = half_height(dk * dk + dj * dj, probe2);
+                if h < 0 {
                     continue;
                 }
-                let (ilo, ihi) = index_range(p.x, rem.sqrt(), v, m, n);
-                let row = &mut slab[j * n..(j + 1) * n];
-                for (i, s) in row.iter_mut().enumerate().take(ihi + 1).skip(ilo) {
-                    let dx = (i as i64 - m) as f64 * v - p.x;
-                    if dx * dx + dy * dy + dz * dz < rb * rb {
-                        *s = BLOCKED;
+                let lo = (-h).max(bxs.lo);
+                let hi = h.min(bxs.hi);
+                if lo <= hi {
+                    row[(lo - bxs.lo) as usize..=(hi - bxs.lo) as usize].fill(FREE);
+                }
+            }
+            let zk = dk as f64 * v;
+            for &b in &bins[bin_count[kb]..bin_count[kb + 1]] {
+                let p = x[b as usize];
+                let dz = zk - p.z;
+                let rem_z = rb * rb - dz * dz;
+                if rem_z <= 0.0 {
+                    continue;
+                }
+                let (jlo, jhi) = offset_range(p.y, rem_z.sqrt(), v, bys);
+                for j in jlo..=jhi {
+                    let dy = j as f64 * v - p.y;
+                    let rem = rem_z - dy * dy;
+                    if rem <= 0.0 {
+                        continue;
+                    }
+                    let (ilo, ihi) = offset_range(p.x, rem.sqrt(), v, bxs);
+                    let row = &mut slab[(j - bys.lo) as usize * nx..(j - bys.lo + 1) as usize * nx];
+                    for i in ilo..=ihi {
+                        let dx = i as f64 * v - p.x;
+                        if dx * dx + dy * dy + dz * dz < rb * rb {
+                            row[(i - bxs.lo) as usize] = BLOCKED;
+                        }
                     }
                 }
             }
-        }
-    });
+        });
     drop(bins);
-    let free_count = state.par_iter().filter(|&&s| s == FREE).count() as u64;
+    let free_in_box = state.par_iter().filter(|&&s| s == FREE).count() as u64;
 
-    // --- Step 3: flood fill from the outer shell. ---
-    let seeds: Vec<Vec<u32>> = state
-        .par_chunks_mut(nn)
+    // --- Step 3: flood fill, seeded with the outer shell and the free voxels outside I. ---
+    let ring = inner.map(|s| s.grow(1, m));
+    let seeded: Vec<(u64, Vec<u32>)> = state
+        .par_chunks_mut(nxy)
         .enumerate()
-        .map(|(k, slab)| {
-            let dk = k as i64 - m;
+        .map(|(kb, slab)| {
+            let dk = bzs.lo + kb as i64;
+            let mut count = 0u64;
             let mut out = Vec::new();
-            for j in 0..n {
-                let dj = j as i64 - m;
-                for i in 0..n {
-                    let s = &mut slab[j * n + i];
+            for (jb, row) in slab.chunks_mut(nx).enumerate() {
+                let dj = bys.lo + jb as i64;
+                for (ib, s) in row.iter_mut().enumerate() {
                     if *s != FREE {
                         continue;
                     }
-                    let di = i as i64 - m;
-                    if ((dk * dk + dj * dj + di * di) as f64) > seed2 {
+                    let di = bxs.lo + ib as i64;
+                    let d = [di, dj, dk];
+                    let outside = (0..3).any(|a| !inner[a].contains(d[a]));
+                    if outside || ((dk * dk + dj * dj + di * di) as f64) > seed2 {
                         *s = REACHED;
-                        out.push((k * nn + j * n + i) as u32);
+                        count += 1;
+                        // Seeds beyond I widened by one have no free neighbour left to reach.
+                        if (0..3).all(|a| ring[a].contains(d[a])) {
+                            out.push((kb * nxy + jb * nx + ib) as u32);
+                        }
                     }
                 }
             }
-            out
+            (count, out)
         })
         .collect();
-    let mut queue: VecDeque<u32> = seeds.into_iter().flatten().collect();
-    let mut reached_count = queue.len() as u64;
-    // Free voxels satisfy |c| ≤ R − r_p < m·voxel (voxel ≤ r_p), so they are never on the grid's
-    // boundary and all six neighbour indices are in range.
-    let steps = [1usize, n, nn];
+    let mut reached_in_box: u64 = seeded.iter().map(|s| s.0).sum();
+    let mut queue: VecDeque<u32> = seeded.into_iter().flat_map(|s| s.1).collect();
+    // Queued voxels lie in I widened by one and are free, so |c| ≤ R − r_p < m·voxel (voxel ≤ r_p):
+    // their six neighbours are in the wall cube, hence in B (B ⊇ I widened by two, clipped).
+    let steps = [1usize, nx, nxy];
     while let Some(c) = queue.pop_front() {
         let c = c as usize;
         for &s in &steps {
             for nb in [c - s, c + s] {
                 if state[nb] == FREE {
                     state[nb] = REACHED;
-                    reached_count += 1;
+                    reached_in_box += 1;
                     queue.push_back(nb as u32);
                 }
             }
@@ -427,17 +567,15 @@ fn compute(
     }
     drop(queue);
 
-    // --- Step 4: saturated squared distance transform of the reached set, and counting. ---
-    let kmax = ((opts.probe_radius / v + DILATION_SLACK).powi(2) * (1.0 + 1e-12)).floor() as u64;
+    // --- Step 4: saturated squared distance transform of the reached set, counting in C. ---
     let inf = kmax + 1;
     let geo = Geometry {
-        n,
-        m,
+        region: &region,
         wall2,
         kmax: kmax as u32,
         inf: inf as u32,
     };
-    let (void_count, slice) = if inf <= u8::MAX as u64 {
+    let (core_count, core_slice) = if inf <= u8::MAX as u64 {
         state.par_iter_mut().for_each(|s| {
             *s = if *s == REACHED { 0 } else { inf as u8 };
         });
@@ -460,44 +598,99 @@ fn compute(
         edt_count(&mut g, &geo, want_slice)
     };
 
-    // Voxelized wall.
-    let wall_count: u64 = (0..n)
-        .into_par_iter()
-        .map(|j| {
-            let dj = j as i64 - m;
-            let mut c = 0u64;
-            for i in 0..n {
-                let di = i as i64 - m;
-                c += column_wall_count(di * di + dj * dj, wall2, m);
-            }
-            c
+    // --- Per column: the wall, E outside B, and the void outside C. ---
+    // In-plane offsets of the dilation disc with their half-heights ⌊√(kmax − a² − b²)⌋.
+    let disc: Vec<(i64, i64, i64)> = (-reach..=reach)
+        .flat_map(|b| (-reach..=reach).map(move |a| (a, b)))
+        .filter_map(|(a, b)| {
+            let t = half_height(a * a + b * b, kmax as f64);
+            (t >= 0).then_some((a, b, t))
         })
-        .sum();
+        .collect();
+    let [cxs, cys, czs] = region.core;
+    let columns: Vec<([u64; 3], Vec<u8>)> = (-m..=m)
+        .into_par_iter()
+        .map(|dj| {
+            let mut c = [0u64; 3]; // wall, E outside B, void outside C
+            let mut srow = if want_slice {
+                vec![CELL_OUTSIDE; n]
+            } else {
+                Vec::new()
+            };
+            for di in -m..=m {
+                let q = di * di + dj * dj;
+                let hw = half_height(q, wall2).min(m);
+                if hw < 0 {
+                    continue;
+                }
+                c[0] += (2 * hw + 1) as u64;
+                let he = half_height(q, probe2);
+                if he >= 0 {
+                    c[1] += (2 * he + 1) as u64;
+                    if bxs.contains(di) && bys.contains(dj) {
+                        c[1] -= bzs.overlap(he);
+                    }
+                }
+                // Half-height of the empty wall's void in this column.
+                let hv = if he >= 0 && he + reach >= hw {
+                    hw
+                } else {
+                    disc.iter()
+                        .filter_map(|&(a, b, t)| {
+                            let e = half_height((di - a).pow(2) + (dj - b).pow(2), probe2);
+                            (e >= 0).then_some(e + t)
+                        })
+                        .max()
+                        .unwrap_or(-1)
+                        .min(hw)
+                };
+                let in_core = cxs.contains(di) && cys.contains(dj);
+                if hv >= 0 {
+                    c[2] += (2 * hv + 1) as u64;
+                    if in_core {
+                        c[2] -= czs.overlap(hv);
+                    }
+                }
+                if want_slice && !(in_core && czs.contains(0)) {
+                    srow[(di + m) as usize] = if hv >= 0 { CELL_VOID } else { CELL_OTHER };
+                }
+            }
+            (c, srow)
+        })
+        .collect();
+    let [wall_count, free_out, void_out] = columns.iter().fold([0u64; 3], |acc, (c, _)| {
+        [acc[0] + c[0], acc[1] + c[1], acc[2] + c[2]]
+    });
+    let slice = want_slice.then(|| {
+        let mut s: Vec<u8> = columns.into_iter().flat_map(|c| c.1).collect();
+        if let Some(core) = core_slice {
+            // The core's z = 0 cells, row by row (x fastest) over C's footprint.
+            let cw = cxs.len();
+            for (jc, dj) in (cys.lo..=cys.hi).enumerate() {
+                let dst = (dj + m) as usize * n + (cxs.lo + m) as usize;
+                s[dst..dst + cw].copy_from_slice(&core[jc * cw..(jc + 1) * cw]);
+            }
+        }
+        s
+    });
     let v3 = v * v * v;
     Ok((
         VoidVolume {
-            void_volume: void_count as f64 * v3,
+            void_volume: (core_count + void_out) as f64 * v3,
             wall_volume: 4.0 / 3.0 * std::f64::consts::PI * r_wall.powi(3),
             wall_voxel_volume: wall_count as f64 * v3,
-            free_centre_volume: free_count as f64 * v3,
-            reached_centre_volume: reached_count as f64 * v3,
+            free_centre_volume: (free_in_box + free_out) as f64 * v3,
+            reached_centre_volume: (reached_in_box + free_out) as f64 * v3,
             voxel: v,
             grid: [n, n, n],
+            box_grid: region.dims,
         },
         slice,
     ))
 }
 
-/// Number of k in [0, 2m] with q + (k − m)² ≤ wall2.
-fn column_wall_count(q: i64, wall2: f64, m: i64) -> u64 {
-    (-m..=m)
-        .filter(|dk| ((q + dk * dk) as f64) <= wall2)
-        .count() as u64
-}
-
-struct Geometry {
-    n: usize,
-    m: i64,
+struct Geometry<'a> {
+    region: &'a Region,
     wall2: f64,
     kmax: u32,
     inf: u32,
@@ -550,16 +743,24 @@ fn fh_1d(f: &[u32], out: &mut [u32], inf: u32, v: &mut Vec<usize>, z: &mut Vec<f
     }
 }
 
-/// Runs the x, y, z passes on `g` (0 at reached probe centres, `inf` elsewhere) and counts the
-/// voxels with squared distance ≤ kmax inside the wall. Returns also the z = 0 slice if asked.
+/// Runs the x, y, z passes on `g` (the box B; 0 at reached probe centres, `inf` elsewhere) and
+/// counts the voxels of the core C with squared distance ≤ kmax inside the wall. Returns also the
+/// z = 0 cells of C's footprint (row by row, x fastest) if asked and z = 0 is in C.
 fn edt_count<T: Cell>(g: &mut [T], geo: &Geometry, want_slice: bool) -> (u64, Option<Vec<u8>>) {
-    let (n, m, inf) = (geo.n, geo.m, geo.inf);
-    let nn = n * n;
+    let region = geo.region;
+    let [nx, ny, nz] = region.dims;
+    let nxy = nx * ny;
+    let inf = geo.inf;
+    let [bxs, bys, bzs] = region.boxed;
+    let [cxs, cys, czs] = region.core;
+    let want_slice = want_slice && czs.contains(0);
+    let ci0 = (cxs.lo - bxs.lo) as usize;
+    let cw = cxs.len();
     // x pass: distance along the row to the nearest 0 (binary input), two sweeps.
-    g.par_chunks_mut(n).for_each(|row| {
-        let mut d = vec![u32::MAX; n];
+    g.par_chunks_mut(nx).for_each(|row| {
+        let mut d = vec![u32::MAX; nx];
         let mut last: Option<usize> = None;
-        for i in 0..n {
+        for i in 0..nx {
             if row[i].to_u32() == 0 {
                 last = Some(i);
             }
@@ -568,7 +769,7 @@ fn edt_count<T: Cell>(g: &mut [T], geo: &Geometry, want_slice: bool) -> (u64, Op
             }
         }
         last = None;
-        for i in (0..n).rev() {
+        for i in (0..nx).rev() {
             if row[i].to_u32() == 0 {
                 last = Some(i);
             }
@@ -576,79 +777,83 @@ fn edt_count<T: Cell>(g: &mut [T], geo: &Geometry, want_slice: bool) -> (u64, Op
                 d[i] = d[i].min((l - i) as u32);
             }
         }
-        for i in 0..n {
+        for i in 0..nx {
             let dd = (d[i] as u64).pow(2).min(inf as u64);
             row[i] = T::from_u32(dd as u32);
         }
     });
-    // y pass: per slab, columns along y.
-    g.par_chunks_mut(nn).for_each(|slab| {
-        let mut f = vec![0u32; n];
-        let mut o = vec![0u32; n];
-        let (mut v, mut z) = (Vec::with_capacity(n), Vec::with_capacity(n));
-        for i in 0..n {
+    // y pass: per slab, the columns along y of C's x range.
+    g.par_chunks_mut(nxy).for_each(|slab| {
+        let mut f = vec![0u32; ny];
+        let mut o = vec![0u32; ny];
+        let (mut v, mut z) = (Vec::with_capacity(ny), Vec::with_capacity(ny));
+        for i in ci0..ci0 + cw {
             let mut any = false;
-            for j in 0..n {
-                f[j] = slab[j * n + i].to_u32();
+            for j in 0..ny {
+                f[j] = slab[j * nx + i].to_u32();
                 any |= f[j] < inf;
             }
             if !any {
                 continue;
             }
             fh_1d(&f, &mut o, inf, &mut v, &mut z);
-            for j in 0..n {
-                slab[j * n + i] = T::from_u32(o[j]);
+            for j in 0..ny {
+                slab[j * nx + i] = T::from_u32(o[j]);
             }
         }
     });
-    // z pass: per y row, gather the xz plane, transform columns along z, count (no write back).
+    // z pass: per y row of C, gather the xz plane of C's x range, transform columns along z,
+    // count in C (no write back).
     let g: &[T] = g;
-    let results: Vec<(u64, Vec<u8>)> = (0..n)
+    let results: Vec<(u64, Vec<u8>)> = (cys.lo..=cys.hi)
         .into_par_iter()
-        .map(|j| {
-            let dj = j as i64 - m;
-            let mut plane = vec![0u32; nn];
-            for k in 0..n {
-                let src = &g[k * nn + j * n..k * nn + (j + 1) * n];
-                for i in 0..n {
-                    plane[k * n + i] = src[i].to_u32();
+        .map(|dj| {
+            let jb = (dj - bys.lo) as usize;
+            let mut plane = vec![0u32; nz * cw];
+            for kb in 0..nz {
+                let base = kb * nxy + jb * nx + ci0;
+                for (p, s) in plane[kb * cw..(kb + 1) * cw]
+                    .iter_mut()
+                    .zip(&g[base..base + cw])
+                {
+                    *p = s.to_u32();
                 }
             }
-            let mut f = vec![0u32; n];
-            let mut o = vec![0u32; n];
-            let (mut v, mut z) = (Vec::with_capacity(n), Vec::with_capacity(n));
+            let mut f = vec![0u32; nz];
+            let mut o = vec![0u32; nz];
+            let (mut v, mut z) = (Vec::with_capacity(nz), Vec::with_capacity(nz));
             let mut count = 0u64;
             let mut srow = if want_slice {
-                vec![CELL_OUTSIDE; n]
+                vec![CELL_OUTSIDE; cw]
             } else {
                 Vec::new()
             };
-            for i in 0..n {
-                let di = i as i64 - m;
+            for ii in 0..cw {
+                let di = cxs.lo + ii as i64;
                 let q = di * di + dj * dj;
                 if q as f64 > geo.wall2 {
                     continue;
                 }
                 let mut any = false;
-                for k in 0..n {
-                    f[k] = plane[k * n + i];
-                    any |= f[k] < inf;
+                for kb in 0..nz {
+                    f[kb] = plane[kb * cw + ii];
+                    any |= f[kb] < inf;
                 }
                 if want_slice {
-                    srow[i] = CELL_OTHER;
+                    srow[ii] = CELL_OTHER;
                 }
                 if !any {
                     continue;
                 }
                 fh_1d(&f, &mut o, inf, &mut v, &mut z);
-                for (k, &ok) in o.iter().enumerate() {
-                    let dk = k as i64 - m;
-                    if ok <= geo.kmax && ((q + dk * dk) as f64) <= geo.wall2 {
+                for dk in czs.lo..=czs.hi {
+                    if o[(dk - bzs.lo) as usize] <= geo.kmax && ((q + dk * dk) as f64) <= geo.wall2
+                    {
                         count += 1;
                     }
                 }
-                if want_slice && o[m as usize] <= geo.kmax {
-                    srow[i] = CELL_VOID;
+                if want_slice && o[(-bzs.lo) as usize] <= geo.kmax {
+                    srow[ii] = CELL_VOID;
                 }
             }
             (count, srow)
@@ -719,6 +924,106 @@ mod tests {
                     .min(inf as u64) as u32
             })
             .collect()
+    }
+
+    /// A flat triangular patch of beads (spacing `a`, radius `r`) centred at `c` in the plane
+    /// with normal (0, 0.3, 1).
+    fn patch(c: Vec3, r: f64, a: f64) -> Vec<Vec3> {
+        let e1 = Vec3::X;
+        let e2 = Vec3::new(0.0, 1.0, -0.3).normalize();
+        let k = (r / a).ceil() as i64 + 1;
+        let mut out = Vec::new();
+        for j in -k..=k {
+            for i in -k..=k {
+                let u = (i as f64 + 0.5 * j as f64) * a;
+                let w = j as f64 * a * 3f64.sqrt() / 2.0;
+                if u * u + w * w <= r * r {
+                    out.push(c + e1 * u + e2 * w);
+                }
+            }
+        }
+        out
+    }
+
+    /// The restricted grid (box around the beads) against the whole wall cube: identical counts
+    /// and identical z = 0 cross-sections.
+    #[test]
+    fn box_grid_equals_full_grid() {
+        let opts = VoidOptions::for_thickness(H);
+        let mut rng = SplitMix(21);
+        // Beads pressed against the wall: a cap of beads at |p| = R − h/2 plus a loose clump.
+        let rw = 9.0;
+        let mut touching: Vec<Vec3> = fibonacci_shell(rw - H / 2.0, 0.8)
+            .into_iter()
+            .filter(|p| p.x > 5.0)
+            .collect();
+        touching.extend((0..400).map(|_| rng.in_ball(2.5) + Vec3::new(4.0, 0.0, 0.0)));
+        let cases: Vec<(&str, Vec<Vec3>, f64)> = vec![
+            ("empty wall", Vec::new(), 6.0),
+            (
+                "small sheet, big wall",
+                patch(Vec3::new(0.3, -0.2, 0.1), 2.5, 0.8),
+                11.0,
+            ),
+            (
+                "off-centre patch",
+                patch(Vec3::new(-4.0, 3.0, 2.5), 3.0, 0.7),
+                10.0,
+            ),
+            (
+                "off-centre clump",
+                clump(8)
+                    .into_iter()
+                    .map(|p| p * 0.6 + Vec3::new(3.0, -2.5, 1.5))
+                    .collect(),
+                9.0,
+            ),
+            ("beads touching the wall", touching, rw),
+            ("clump filling the wall", clump(3), 8.0),
+        ];
+        for (name, x, rw) in cases {
+            let full = compute(&x, rw, &opts, true, true).unwrap();
+            let boxed = compute(&x, rw, &opts, true, false).unwrap();
+            println!(
+                "{name}: box {:?} of {:?}, void {:.3}",
+                boxed.0.box_grid, boxed.0.grid, boxed.0.void_volume
+            );
+            let mut fv = full.0;
+            fv.box_grid = boxed.0.box_grid;
+            assert_eq!(fv, boxed.0, "{name}");
+            assert_eq!(full.1, boxed.1, "{name}: z = 0 section");
+            assert_eq!(full.0.box_grid, full.0.grid);
+            if !x.is_empty() && name != "clump filling the wall" {
+                assert!(
+                    boxed.0.box_grid[0] < boxed.0.grid[0],
+                    "{name}: box not smaller"
+                );
+            }
+        }
+        // The wide (u16) distance type on a box too.
+        let big = VoidOptions {
+            probe_radius: 16.0 * 0.25,
+            voxel: 0.25,
+            bead_radius: 0.45,
+        };
+        let x = patch(Vec3::new(1.0, 0.5, -0.5), 3.0, 0.8);
+        let full = compute(&x, 12.0, &big, false, true).unwrap().0;
+        let boxed = compute(&x, 12.0, &big, false, false).unwrap().0;
+        assert_eq!(full.void_volume, boxed.void_volume);
+        assert_eq!(full.reached_centre_volume, boxed.reached_centre_volume);
+    }
+
+    #[test]
+    fn half_height_is_exact() {
+        for r2 in [0.0, 0.5, 1.0, 2.0, 24.999, 25.0, 25.001, 1e6 + 0.3] {
+            for q in [0i64, 1, 2, 5, 9, 24, 25, 26, 999_999] {
+                let brute = (0..2000i64)
+                    .filter(|k| ((q + k * k) as f64) <= r2)
+                    .max()
+                    .unwrap_or(-1);
+                assert_eq!(half_height(q, r2), brute, "q {q}, r2 {r2}");
+            }
+        }
     }
 
     #[test]
