@@ -15,20 +15,25 @@
 //! # Discretisation
 //! 1. Grid: cubic voxels of edge `voxel` (default h/4), an odd number n = 2m + 1 per axis with a
 //!    voxel centre at the origin, centres at (i − m)·voxel, covering the cube [−R, R]³. Only a box
-//!    of it around the beads is allocated: the beads' bounding box widened by r_p + h/2 + 2 voxels
-//!    and then by 2D + 1 voxels (D = the dilation's reach, ⌊r_p/voxel + 1/4⌋), clipped to the
-//!    cube. Outside the box the beads block nothing, every free voxel is reached (see `compute`
-//!    for the argument), and the void is that of the empty wall, counted column by column; the
-//!    counts are exactly those of the whole cube (tested).
+//!    of it around the beads is allocated: the bounding box of the beads near the wall's inside,
+//!    widened by r_p + h/2 + 2 voxels (the box I, which holds every blocked voxel) and then by
+//!    2D + 1 voxels (D = ⌊r_p/voxel + 1/4⌋, the dilation's reach), clipped to the cube. Outside I
+//!    the beads block nothing and every free voxel is reached (see `compute` for the argument);
+//!    outside I widened by D the void is that of the empty wall, counted column by column. The
+//!    counts are exactly those of the whole cube (tested on six configurations, and the same
+//!    `density.csv` on two runs).
 //! 2. A voxel centre c is a *free probe centre* if |c| ≤ R − r_p and |c − x_b| ≥ r_p + h/2 for
 //!    every bead b (marked bead by bead, touching only the voxels near each bead).
 //! 3. Reachable probe centres: 6-connected flood fill over free voxels, seeded at the free voxels
-//!    of the outer shell R − r_p − √3·voxel < |c| ≤ R − r_p.
+//!    of the outer shell R − r_p − √3·voxel < |c| ≤ R − r_p (and, in the box, at the free voxels
+//!    outside I), by spans along x (scanline fill).
 //! 4. A voxel is *void* if its centre is within r_p + [`DILATION_SLACK`]·voxel (a first-order
 //!    discretisation correction, 1/4 voxel, see there) of a reached voxel centre and |c| ≤ R. This
-//!    is evaluated with an exact, separable squared Euclidean distance transform in voxel units
-//!    (1D distance along x, then Felzenszwalb–Huttenlocher lower envelopes along y and z),
-//!    saturated just above (r_p/voxel + 1/4)² so that one byte per voxel suffices at default settings.
+//!    is evaluated with an exact, separable squared Euclidean distance transform in voxel units,
+//!    saturated just above kmax = ⌊(r_p/voxel + 1/4)²⌋ so that one byte per voxel suffices at
+//!    default settings: with one byte, min-plus filters with the kernel t², |t| ≤ D, along x, y
+//!    and z (exact under the saturation, vectorisable); with wider types, 1D distance along x and
+//!    Felzenszwalb–Huttenlocher lower envelopes along y and z (the two agree, tested).
 //! 5. ΔV_void = (number of void voxels)·voxel³. The result is a deterministic integer count,
 //!    independent of the number of rayon threads.
 //!
@@ -39,17 +44,17 @@
 //! reached by the discretised probe.
 //!
 //! # Cost
-//! O(N·(r_p + h/2)³/voxel³ + B + n²) time, B the voxels of the box, n² the wall cube's columns;
-//! memory one byte per voxel of the box when (r_p/voxel + 1/4)² < 254 (default: 22.04), otherwise
-//! two or four bytes per voxel. The flood fill is serial (breadth-first, queue holds only the
-//! front); all other steps run in parallel.
+//! O(N·(r_p + h/2)³/voxel³ + B·D + n²) time, B the voxels of the box, n² the wall cube's
+//! columns; memory one byte per voxel of the box when (r_p/voxel + 1/4)² < 254 (default: 22.04),
+//! otherwise two or four bytes per voxel, plus 4n² bytes for the columns. The flood fill is
+//! serial; all other steps run in parallel. With `CRUMPLE_LOG=crumple::analysis::void=debug` each
+//! call logs its box and the seconds of its phases. Figures: docs/performance.md, "D2 analysis
+//! cost".
 //!
 //! # Errors
 //! [`void_volume`] and [`void_cross_section`] return [`VoidError`] for non-positive or non-finite
 //! sizes, `voxel > probe_radius`, `r_wall ≤ probe_radius`, non-finite bead positions, or a grid
 //! of more than [`MAX_VOXELS`] voxels and columns.
-
-use std::collections::VecDeque;
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -378,6 +383,7 @@ fn compute(
         return Err(VoidError::NonFiniteBead { index });
     }
     let v = opts.voxel;
+    let clock = std::time::Instant::now();
     let m_f = (r_wall / v - 0.5).ceil().max(0.0);
     let n_u64 = 2 * (m_f as u64) + 1;
     if m_f > 1e7 {
@@ -503,69 +509,95 @@ fn compute(
                     if rem <= 0.0 {
                         continue;
                     }
-                    let (ilo, ihi) = offset_range(p.x, rem.sqrt(), v, bxs);
-                    let row = &mut slab[(j - bys.lo) as usize * nx..(j - bys.lo + 1) as usize * nx];
-                    for i in ilo..=ihi {
+                    let (mut ilo, mut ihi) = offset_range(p.x, rem.sqrt(), v, bxs);
+                    let inside = |i: i64| {
                         let dx = i as f64 * v - p.x;
-                        if dx * dx + dy * dy + dz * dz < rb * rb {
-                            row[(i - bxs.lo) as usize] = BLOCKED;
-                        }
+                        dx * dx + dy * dy + dz * dz < rb * rb
+                    };
+                    // The ball meets the row in an interval: test its ends exactly, fill between.
+                    while ilo <= ihi && !inside(ilo) {
+                        ilo += 1;
+                    }
+                    while ihi >= ilo && !inside(ihi) {
+                        ihi -= 1;
+                    }
+                    if ilo <= ihi {
+                        let jr = (j - bys.lo) as usize * nx;
+                        slab[jr + (ilo - bxs.lo) as usize..=jr + (ihi - bxs.lo) as usize]
+                            .fill(BLOCKED);
                     }
                 }
             }
         });
     drop(bins);
-    let free_in_box = state.par_iter().filter(|&&s| s == FREE).count() as u64;
+    let t_mark = clock.elapsed().as_secs_f64();
 
     // --- Step 3: flood fill, seeded with the outer shell and the free voxels outside I. ---
     let ring = inner.map(|s| s.grow(1, m));
-    let seeded: Vec<(u64, Vec<u32>)> = state
+    let [ixs, iys, izs] = inner;
+    let seeded: Vec<(u64, u64, Vec<(u32, u32)>)> = state
         .par_chunks_mut(nxy)
         .enumerate()
         .map(|(kb, slab)| {
             let dk = bzs.lo + kb as i64;
-            let mut count = 0u64;
-            let mut out = Vec::new();
+            let (mut count, mut free) = (0u64, 0u64);
+            let mut runs = Vec::new();
             for (jb, row) in slab.chunks_mut(nx).enumerate() {
                 let dj = bys.lo + jb as i64;
-                for (ib, s) in row.iter_mut().enumerate() {
-                    if *s != FREE {
-                        continue;
-                    }
-                    let di = bxs.lo + ib as i64;
-                    let d = [di, dj, dk];
-                    let outside = (0..3).any(|a| !inner[a].contains(d[a]));
-                    if outside || ((dk * dk + dj * dj + di * di) as f64) > seed2 {
-                        *s = REACHED;
-                        count += 1;
-                        // Seeds beyond I widened by one have no free neighbour left to reach.
-                        if (0..3).all(|a| ring[a].contains(d[a])) {
-                            out.push((kb * nxy + jb * nx + ib) as u32);
+                let q = dk * dk + dj * dj;
+                // Voxels of the row that are not seeds (when free): inside I and inside the
+                // shell's inner sphere.
+                let (keep_lo, keep_hi) = if iys.contains(dj) && izs.contains(dk) {
+                    let hs = half_height(q, seed2);
+                    ((-hs).max(ixs.lo), hs.min(ixs.hi))
+                } else {
+                    (1, 0)
+                };
+                let in_ring = ring[1].contains(dj) && ring[2].contains(dk);
+                let base = (kb * nxy + jb * nx) as u32;
+                free += row.iter().filter(|&&s| s == FREE).count() as u64;
+                // The seeds: free voxels of [lo, hi] (offsets), the row outside the kept range.
+                let mut seed_segment = |lo: i64, hi: i64| {
+                    let mut ib = (lo - bxs.lo) as usize;
+                    let end = (hi - bxs.lo) as usize;
+                    while ib <= end {
+                        if row[ib] != FREE {
+                            ib += 1;
+                            continue;
+                        }
+                        let start = ib;
+                        while ib <= end && row[ib] == FREE {
+                            row[ib] = REACHED;
+                            ib += 1;
+                        }
+                        count += (ib - start) as u64;
+                        // Only the part in I widened by one can reach free voxels.
+                        let a = (bxs.lo + start as i64).max(ring[0].lo);
+                        let b = (bxs.lo + ib as i64 - 1).min(ring[0].hi);
+                        if in_ring && a <= b {
+                            runs.push((base + (a - bxs.lo) as u32, base + (b - bxs.lo) as u32));
                         }
                     }
+                };
+                if keep_lo > keep_hi {
+                    seed_segment(bxs.lo, bxs.hi);
+                } else {
+                    if keep_lo > bxs.lo {
+                        seed_segment(bxs.lo, keep_lo - 1);
+                    }
+                    if keep_hi < bxs.hi {
+                        seed_segment(keep_hi + 1, bxs.hi);
+                    }
                 }
             }
-            (count, out)
+            (count, free, runs)
         })
         .collect();
+    let free_in_box: u64 = seeded.iter().map(|s| s.1).sum();
     let mut reached_in_box: u64 = seeded.iter().map(|s| s.0).sum();
-    let mut queue: VecDeque<u32> = seeded.into_iter().flat_map(|s| s.1).collect();
-    // Queued voxels lie in I widened by one and are free, so |c| ≤ R − r_p < m·voxel (voxel ≤ r_p):
-    // their six neighbours are in the wall cube, hence in B (B ⊇ I widened by two, clipped).
-    let steps = [1usize, nx, nxy];
-    while let Some(c) = queue.pop_front() {
-        let c = c as usize;
-        for &s in &steps {
-            for nb in [c - s, c + s] {
-                if state[nb] == FREE {
-                    state[nb] = REACHED;
-                    reached_in_box += 1;
-                    queue.push_back(nb as u32);
-                }
-            }
-        }
-    }
-    drop(queue);
+    let runs: Vec<(u32, u32)> = seeded.into_iter().flat_map(|s| s.2).collect();
+    reached_in_box += span_fill(&mut state, nx, nxy, runs);
+    let t_fill = clock.elapsed().as_secs_f64() - t_mark;
 
     // --- Step 4: saturated squared distance transform of the reached set, counting in C. ---
     let inf = kmax + 1;
@@ -579,7 +611,7 @@ fn compute(
         state.par_iter_mut().for_each(|s| {
             *s = if *s == REACHED { 0 } else { inf as u8 };
         });
-        edt_count(&mut state, &geo, want_slice)
+        window_count(&mut state, &geo, reach as usize, want_slice)
     } else if inf <= u16::MAX as u64 {
         let mut g: Vec<u16> = state
             .par_iter()
@@ -598,6 +630,7 @@ fn compute(
         edt_count(&mut g, &geo, want_slice)
     };
 
+    let t_edt = clock.elapsed().as_secs_f64() - t_fill - t_mark;
     // --- Per column: the wall, E outside B, and the void outside C. ---
     // In-plane offsets of the dilation disc with their half-heights ⌊√(kmax − a² − b²)⌋.
     let disc: Vec<(i64, i64, i64)> = (-reach..=reach)
@@ -608,6 +641,18 @@ fn compute(
         })
         .collect();
     let [cxs, cys, czs] = region.core;
+    // E's column half-heights, all columns (row dj + m, column di + m).
+    let e_table: Vec<i32> = (-m..=m)
+        .into_par_iter()
+        .flat_map_iter(|dj| (-m..=m).map(move |di| half_height(di * di + dj * dj, probe2) as i32))
+        .collect();
+    let e_at = |di: i64, dj: i64| -> i64 {
+        if di.abs() > m || dj.abs() > m {
+            -1
+        } else {
+            e_table[(dj + m) as usize * n + (di + m) as usize] as i64
+        }
+    };
     let columns: Vec<([u64; 3], Vec<u8>)> = (-m..=m)
         .into_par_iter()
         .map(|dj| {
@@ -624,7 +669,7 @@ fn compute(
                     continue;
                 }
                 c[0] += (2 * hw + 1) as u64;
-                let he = half_height(q, probe2);
+                let he = e_at(di, dj);
                 if he >= 0 {
                     c[1] += (2 * he + 1) as u64;
                     if bxs.contains(di) && bys.contains(dj) {
@@ -637,7 +682,7 @@ fn compute(
                 } else {
                     disc.iter()
                         .filter_map(|&(a, b, t)| {
-                            let e = half_height((di - a).pow(2) + (dj - b).pow(2), probe2);
+                            let e = e_at(di - a, dj - b);
                             (e >= 0).then_some(e + t)
                         })
                         .max()
@@ -673,6 +718,14 @@ fn compute(
         }
         s
     });
+    tracing::debug!(
+        "void: box {:?} of {n}³, phases (s): mark {:.3}, fill {:.3}, transform {:.3}, columns {:.3}",
+        region.dims,
+        t_mark,
+        t_fill,
+        t_edt,
+        clock.elapsed().as_secs_f64() - t_edt - t_fill - t_mark
+    );
     let v3 = v * v * v;
     Ok((
         VoidVolume {
@@ -687,6 +740,57 @@ fn compute(
         },
         slice,
     ))
+}
+
+/// Span (scanline) flood fill: every FREE voxel 6-connected to one of the REACHED runs
+/// (first, last linear index, within one row) becomes REACHED; returns how many did. FREE voxels
+/// must not lie on the box's faces (free voxels of the box lie in I, inside the faces) nor the
+/// runs outside I widened by one, so that every neighbour looked at is in the box.
+fn span_fill(state: &mut [u8], nx: usize, nxy: usize, mut stack: Vec<(u32, u32)>) -> u64 {
+    let mut count = 0u64;
+    let extend = |state: &mut [u8], p: usize, count: &mut u64| -> (usize, usize) {
+        let (mut l, mut r) = (p, p);
+        while state[l - 1] == FREE {
+            l -= 1;
+        }
+        while state[r + 1] == FREE {
+            r += 1;
+        }
+        state[l..=r].fill(REACHED);
+        *count += (r - l + 1) as u64;
+        (l, r)
+    };
+    while let Some((a, b)) = stack.pop() {
+        let (a, b) = (a as usize, b as usize);
+        // The row itself, beyond the run's ends.
+        if state[a - 1] == FREE {
+            let (l, r) = extend(state, a - 1, &mut count);
+            stack.push((l as u32, r as u32));
+        }
+        if state[b + 1] == FREE {
+            let (l, r) = extend(state, b + 1, &mut count);
+            stack.push((l as u32, r as u32));
+        }
+        // The four neighbouring rows.
+        for (up, off) in [(false, nx), (true, nx), (false, nxy), (true, nxy)] {
+            let (lo, hi) = if up {
+                (a + off, b + off)
+            } else {
+                (a - off, b - off)
+            };
+            let mut p = lo;
+            while p <= hi {
+                if state[p] == FREE {
+                    let (l, r) = extend(state, p, &mut count);
+                    stack.push((l as u32, r as u32));
+                    p = r + 1;
+                } else {
+                    p += 1;
+                }
+            }
+        }
+    }
+    count
 }
 
 struct Geometry<'a> {
@@ -741,6 +845,124 @@ fn fh_1d(f: &[u32], out: &mut [u32], inf: u32, v: &mut Vec<usize>, z: &mut Vec<f
         let d = (q.abs_diff(p) as u64).pow(2) + f[p] as u64;
         *o = d.min(inf as u64) as u32;
     }
+}
+
+/// The same as [`edt_count`] for one-byte distances, by min-plus filtering with the kernel t²,
+/// |t| ≤ `reach` (the saturation makes larger offsets irrelevant: reach² ≤ kmax < (reach + 1)²),
+/// one axis after the other, on whole rows and slabs at a time (vectorisable).
+fn window_count(
+    g: &mut [u8],
+    geo: &Geometry,
+    reach: usize,
+    want_slice: bool,
+) -> (u64, Option<Vec<u8>>) {
+    let region = geo.region;
+    let [nx, ny, nz] = region.dims;
+    let nxy = nx * ny;
+    let [bxs, bys, bzs] = region.boxed;
+    let [cxs, cys, czs] = region.core;
+    let want_slice = want_slice && czs.contains(0);
+    let ci0 = (cxs.lo - bxs.lo) as usize;
+    let cw = cxs.len();
+    let cj0 = (cys.lo - bys.lo) as usize;
+    let ch = cys.len();
+    let kernel: Vec<u8> = (0..=reach).map(|t| (t * t).min(255) as u8).collect();
+    // out[i] = min(out[i], src[i ± t] + t²) over the slice, for t = 1..=reach.
+    let filter = |out: &mut [u8], src: &[u8], len: usize, stride: usize| {
+        for (t, &c) in kernel.iter().enumerate().skip(1) {
+            if t >= len {
+                break;
+            }
+            let span = (len - t) * stride;
+            let sh = t * stride;
+            for (o, &s) in out[..span].iter_mut().zip(&src[sh..sh + span]) {
+                *o = (*o).min(s.saturating_add(c));
+            }
+            for (o, &s) in out[sh..sh + span].iter_mut().zip(&src[..span]) {
+                *o = (*o).min(s.saturating_add(c));
+            }
+        }
+    };
+    // x pass: rows of all of B.
+    g.par_chunks_mut(nx).for_each(|row| {
+        if !row.contains(&0) {
+            return;
+        }
+        let src = row.to_vec();
+        filter(row, &src, nx, 1);
+    });
+    // y pass: per slab, rows at a time (C's x range only).
+    g.par_chunks_mut(nxy).for_each(|slab| {
+        let src = slab.to_vec();
+        for t in 1..=reach.min(ny.saturating_sub(1)) {
+            let c = kernel[t];
+            for j in 0..ny - t {
+                let (a, b) = (j * nx + ci0, (j + t) * nx + ci0);
+                for i in 0..cw {
+                    slab[a + i] = slab[a + i].min(src[b + i].saturating_add(c));
+                    slab[b + i] = slab[b + i].min(src[a + i].saturating_add(c));
+                }
+            }
+        }
+    });
+    // z pass: per slab of C, the minimum over the slabs within reach, counted in C.
+    let g: &[u8] = g;
+    let kmax = geo.kmax as u8;
+    let results: Vec<(u64, Vec<u8>)> = (czs.lo..=czs.hi)
+        .into_par_iter()
+        .map(|dk| {
+            let kb = (dk - bzs.lo) as usize;
+            let mut acc = vec![u8::MAX; cw * ch];
+            let lo = kb.saturating_sub(reach);
+            let hi = (kb + reach).min(nz - 1);
+            for k2 in lo..=hi {
+                let c = kernel[k2.abs_diff(kb)];
+                for jc in 0..ch {
+                    let src = &g[k2 * nxy + (cj0 + jc) * nx + ci0..][..cw];
+                    for (o, &s) in acc[jc * cw..(jc + 1) * cw].iter_mut().zip(src) {
+                        *o = (*o).min(s.saturating_add(c));
+                    }
+                }
+            }
+            let mut count = 0u64;
+            for (jc, dj) in (cys.lo..=cys.hi).enumerate() {
+                let hw = half_height(dk * dk + dj * dj, geo.wall2);
+                if hw < 0 {
+                    continue;
+                }
+                let (a, b) = ((-hw).max(cxs.lo), hw.min(cxs.hi));
+                if a > b {
+                    continue;
+                }
+                let row = &acc[jc * cw..(jc + 1) * cw];
+                count += row[(a - cxs.lo) as usize..=(b - cxs.lo) as usize]
+                    .iter()
+                    .filter(|&&d| d <= kmax)
+                    .count() as u64;
+            }
+            let srow = if want_slice && dk == 0 {
+                let mut out = vec![CELL_OUTSIDE; cw * ch];
+                for (jc, dj) in (cys.lo..=cys.hi).enumerate() {
+                    for (ii, di) in (cxs.lo..=cxs.hi).enumerate() {
+                        if ((di * di + dj * dj) as f64) <= geo.wall2 {
+                            out[jc * cw + ii] = if acc[jc * cw + ii] <= kmax {
+                                CELL_VOID
+                            } else {
+                                CELL_OTHER
+                            };
+                        }
+                    }
+                }
+                out
+            } else {
+                Vec::new()
+            };
+            (count, srow)
+        })
+        .collect();
+    let count = results.iter().map(|r| r.0).sum();
+    let slice = want_slice.then(|| results.into_iter().flat_map(|r| r.1).collect());
+    (count, slice)
 }
 
 /// Runs the x, y, z passes on `g` (the box B; 0 at reached probe centres, `inf` elsewhere) and
@@ -1011,6 +1233,58 @@ mod tests {
         let boxed = compute(&x, 12.0, &big, false, false).unwrap().0;
         assert_eq!(full.void_volume, boxed.void_volume);
         assert_eq!(full.reached_centre_volume, boxed.reached_centre_volume);
+    }
+
+    /// The one-byte min-plus filter against the lower-envelope transform, on random grids.
+    #[test]
+    fn window_filter_matches_envelope_transform() {
+        let mut rng = SplitMix(17);
+        for trial in 0..40 {
+            let m = 9 + (trial % 5) as i64;
+            let dims = [
+                2 * m as usize + 1 - trial % 3,
+                2 * m as usize + 1,
+                2 * m as usize - 1,
+            ];
+            let boxed = [
+                Span {
+                    lo: -m,
+                    hi: -m + dims[0] as i64 - 1,
+                },
+                Span { lo: -m, hi: m },
+                Span {
+                    lo: -m + 1,
+                    hi: m - 1,
+                },
+            ];
+            let core = boxed.map(|s| Span {
+                lo: s.lo + 3,
+                hi: s.hi - 2 - trial as i64 % 2,
+            });
+            let region = Region { boxed, core, dims };
+            let kmax = 5 + (trial % 20) as u32;
+            let reach = half_height(0, kmax as f64) as usize;
+            let geo = Geometry {
+                region: &region,
+                wall2: ((m as f64) - 0.7).powi(2),
+                kmax,
+                inf: kmax + 1,
+            };
+            let density = 0.002 + 0.05 * rng.next();
+            let g: Vec<u8> = (0..dims.iter().product::<usize>())
+                .map(|_| {
+                    if rng.next() < density {
+                        0
+                    } else {
+                        kmax as u8 + 1
+                    }
+                })
+                .collect();
+            let (mut a, mut b) = (g.clone(), g);
+            let ra = edt_count(&mut a, &geo, true);
+            let rb = window_count(&mut b, &geo, reach, true);
+            assert_eq!(ra, rb, "trial {trial}");
+        }
     }
 
     #[test]
