@@ -535,7 +535,9 @@ fn compute(
     // --- Step 3: flood fill, seeded with the outer shell and the free voxels outside I. ---
     let ring = inner.map(|s| s.grow(1, m));
     let [ixs, iys, izs] = inner;
-    let seeded: Vec<(u64, u64, Vec<(u32, u32)>)> = state
+    // Per slab: seeds marked, free voxels, seed runs to fill from.
+    type SlabSeeds = (u64, u64, Vec<(u32, u32)>);
+    let seeded: Vec<SlabSeeds> = state
         .par_chunks_mut(nxy)
         .enumerate()
         .map(|(kb, slab)| {
@@ -894,8 +896,7 @@ fn window_count(
     // y pass: per slab, rows at a time (C's x range only).
     g.par_chunks_mut(nxy).for_each(|slab| {
         let src = slab.to_vec();
-        for t in 1..=reach.min(ny.saturating_sub(1)) {
-            let c = kernel[t];
+        for (t, &c) in kernel.iter().enumerate().take(ny).skip(1) {
             for j in 0..ny - t {
                 let (a, b) = (j * nx + ci0, (j + t) * nx + ci0);
                 for i in 0..cw {
