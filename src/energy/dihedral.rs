@@ -390,6 +390,58 @@ mod tests {
         }
     }
 
+    /// The run transposes: lane l is bead base + l, the scatter subtracts (and adds σ·s) in
+    /// place, and the AVX-512 versions (where the CPU has them) give the same bits.
+    #[test]
+    fn run_transposes_are_exact() {
+        let v: Vec<Vec3> = (0..13)
+            .map(|i| {
+                let t = i as f64;
+                Vec3::new((t * 0.7).sin(), (t * 1.3).cos() * 3.0, t * 0.1 - 0.5)
+            })
+            .collect();
+        let base = 3;
+        let l = Lanes3::from_run::<false>(&v, base);
+        for k in 0..LANES {
+            assert_eq!(l.get(k), v[base + k]);
+        }
+        let s = Lanes3::from_run::<false>(&v, base + 2);
+        #[cfg(target_arch = "x86_64")]
+        let avx512 = std::arch::is_x86_feature_detected!("avx512f");
+        #[cfg(not(target_arch = "x86_64"))]
+        let avx512 = false;
+        if avx512 {
+            let w = Lanes3::from_run::<true>(&v, base);
+            for k in 0..LANES {
+                assert_eq!(w.get(k), v[base + k]);
+            }
+        }
+        for then in [None, Some((&s, 1.0)), Some((&s, -1.0))] {
+            let mut a = v.clone();
+            // SAFETY: base + LANES ≤ a.len(); one thread.
+            unsafe { l.sub_from_run::<false>(a.as_mut_ptr(), base, then) };
+            for (k, p) in a.iter().enumerate() {
+                let want = if (base..base + LANES).contains(&k) {
+                    let j = k - base;
+                    let t = v[k] - l.get(j);
+                    then.map_or(t, |(s, sign)| t + s.get(j) * sign)
+                } else {
+                    v[k]
+                };
+                assert_eq!(
+                    p.to_array().map(f64::to_bits),
+                    want.to_array().map(f64::to_bits)
+                );
+            }
+            if avx512 {
+                let mut b = v.clone();
+                // SAFETY: as above; the CPU has AVX-512F.
+                unsafe { l.sub_from_run::<true>(b.as_mut_ptr(), base, then) };
+                assert_eq!(a, b);
+            }
+        }
+    }
+
     #[test]
     fn degenerate_triangle_is_reported() {
         let [a, b, c, _] = folded(0.0);
