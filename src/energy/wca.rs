@@ -11,6 +11,10 @@ use crate::Vec3;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering};
 
+/// Beads per task of the pair loop: small, because a crumpled sheet's contacts sit in a few
+/// places, and 1024-bead tasks left one of two threads idle for a third of the loop.
+const WCA_CHUNK: usize = 128;
+
 /// 2^(1/6), where the Lennard-Jones force vanishes (a constant: `powf` in a hot loop costs more
 /// than the rest of a triangle's barrier test).
 pub const TWO_POW_SIXTH: f64 = 1.122_462_048_309_373;
@@ -83,7 +87,7 @@ impl Wca {
         // Packed (bead, partner) of the first overlap found, u64::MAX if none.
         let bad = AtomicU64::new(u64::MAX);
         f.par_iter_mut()
-            .with_min_len(crate::par::CHUNK)
+            .with_min_len(WCA_CHUNK)
             .enumerate()
             .for_each(|(i, fi)| {
                 let xi = x[i];
