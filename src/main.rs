@@ -517,6 +517,11 @@ fn command(command: Command) -> Result<String> {
             };
             let results = match config {
                 Some(config) => {
+                    if !thread_counts.is_empty() {
+                        anyhow::bail!(
+                            "--thread-counts runs the named states (--state) in child processes; with a CONFIG, run once per count with --threads T"
+                        );
+                    }
                     let cfg = read_config(&config)?;
                     let from = match &from {
                         Some(dir) => Some(find_state(dir, step)?),

@@ -129,6 +129,25 @@ fn unknown_state_is_refused_with_the_allowed_names() {
         .unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--steps = 0"));
+    // --thread-counts is for the named states; with a config it is refused, not ignored.
+    let out = crumple(dir.path())
+        .args([
+            "bench",
+            "examples/quick.toml",
+            "--thread-counts",
+            "1,2",
+            "--steps",
+            "5",
+        ])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--thread-counts") && err.contains("--threads"),
+        "{err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
 }
 
 #[test]
