@@ -2,6 +2,8 @@
 //! 1 and 2 threads, and a run killed (SIGKILL) several times and resumed, give identical
 //! thermo.csv, snapshots (state, GSD, VTK) and final checkpoint.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
@@ -133,32 +135,13 @@ fn killed_and_resumed_runs_match_the_uninterrupted_run() {
 
     let cut = tmp.path().join("cut");
     // Kill at several fractions of the run's length; resume each time.
-    let mut kills = 0;
-    for (k, frac) in [0.15, 0.4, 0.7].into_iter().enumerate() {
-        let mut cmd = bin();
-        cmd.args(["--threads", "2", "run"])
-            .env("CRUMPLE_LOG", "warn");
-        if k == 0 {
-            cmd.arg(&cfg).arg("--out").arg(&cut).arg("--quiet");
-        } else {
-            cmd.arg("--resume").arg(&cut).arg("--quiet");
-        }
-        let mut child = cmd.spawn().unwrap();
-        std::thread::sleep(full.mul_f64(frac));
-        if child.try_wait().unwrap().is_none() {
-            child.kill().unwrap(); // SIGKILL
-            kills += 1;
-        }
-        child.wait().unwrap();
-    }
-    let st = bin()
-        .args(["--threads", "1", "run", "--resume"])
-        .arg(&cut)
-        .arg("--quiet")
-        .env("CRUMPLE_LOG", "warn")
-        .status()
-        .unwrap();
-    assert!(st.success());
+    let kills = common::run_killed_and_resumed(
+        env!("CARGO_BIN_EXE_crumple"),
+        &cfg,
+        &cut,
+        full,
+        &[0.15, 0.4, 0.7],
+    );
     assert!(
         kills >= 1,
         "no run was interrupted: the test did not test resuming"

@@ -3,6 +3,8 @@
 //! close every level, the energy accounting holds with the moving wall, a run killed mid-level
 //! resumes bit for bit, and a target the sheet cannot bear stops the run with a clear error.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -238,32 +240,13 @@ fn killed_mid_level_and_resumed_matches_the_uninterrupted_run() {
 
     // SIGKILL at several fractions of the run, resumed each time.
     let killed = tmp.path().join("killed");
-    let mut kills = 0;
-    for (k, frac) in [0.2, 0.45, 0.7].into_iter().enumerate() {
-        let mut cmd = bin();
-        cmd.args(["--threads", "2", "run"])
-            .env("CRUMPLE_LOG", "warn");
-        if k == 0 {
-            cmd.arg(&cfg).arg("--out").arg(&killed).arg("--quiet");
-        } else {
-            cmd.arg("--resume").arg(&killed).arg("--quiet");
-        }
-        let mut child = cmd.spawn().unwrap();
-        std::thread::sleep(full.mul_f64(frac));
-        if child.try_wait().unwrap().is_none() {
-            child.kill().unwrap();
-            kills += 1;
-        }
-        child.wait().unwrap();
-    }
-    let st = bin()
-        .args(["--threads", "1", "run", "--resume"])
-        .arg(&killed)
-        .arg("--quiet")
-        .env("CRUMPLE_LOG", "warn")
-        .status()
-        .unwrap();
-    assert!(st.success());
+    let kills = common::run_killed_and_resumed(
+        env!("CARGO_BIN_EXE_crumple"),
+        &cfg,
+        &killed,
+        full,
+        &[0.2, 0.45, 0.7],
+    );
     assert!(
         kills >= 1,
         "no run was interrupted: the test did not test resuming"

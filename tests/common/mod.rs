@@ -62,3 +62,43 @@ pub fn run_cli(bin: &str, dir: &std::path::Path, config: &str) -> std::path::Pat
     assert!(st.success(), "crumple run failed");
     run
 }
+
+/// Runs `crumple run cfg --out out` (the binary `bin`, two threads), SIGKILLing it at each of
+/// `fracs` of `full` (the uninterrupted run's wall time) and resuming each time, then lets a last
+/// resume (one thread) finish it. Returns how many runs were really killed, so that a caller can
+/// assert the test did test resuming.
+pub fn run_killed_and_resumed(
+    bin: &str,
+    cfg: &std::path::Path,
+    out: &std::path::Path,
+    full: std::time::Duration,
+    fracs: &[f64],
+) -> usize {
+    let mut kills = 0;
+    for (k, &frac) in fracs.iter().enumerate() {
+        let mut cmd = std::process::Command::new(bin);
+        cmd.args(["--threads", "2", "run"])
+            .env("CRUMPLE_LOG", "warn");
+        if k == 0 {
+            cmd.arg(cfg).arg("--out").arg(out).arg("--quiet");
+        } else {
+            cmd.arg("--resume").arg(out).arg("--quiet");
+        }
+        let mut child = cmd.spawn().unwrap();
+        std::thread::sleep(full.mul_f64(frac));
+        if child.try_wait().unwrap().is_none() {
+            child.kill().unwrap(); // SIGKILL
+            kills += 1;
+        }
+        child.wait().unwrap();
+    }
+    let st = std::process::Command::new(bin)
+        .args(["--threads", "1", "run", "--resume"])
+        .arg(out)
+        .arg("--quiet")
+        .env("CRUMPLE_LOG", "warn")
+        .status()
+        .unwrap();
+    assert!(st.success(), "the last resume failed");
+    kills
+}
