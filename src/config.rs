@@ -314,6 +314,16 @@ pub fn bead_count(r0: f64, h: f64) -> usize {
     crate::sheet::disc_sites(r0 + h).0.len()
 }
 
+/// Reads, parses and resolves the config file at `path`; errors name the file.
+pub fn read_resolved(path: &std::path::Path) -> anyhow::Result<Config> {
+    use anyhow::Context as _;
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let cfg = Config::from_toml(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    cfg.resolve()
+        .map_err(|e| anyhow::anyhow!("{}: config error: {e}", path.display()))
+}
+
 impl Config {
     pub fn from_toml(text: &str) -> Result<Config, String> {
         toml::from_str(text).map_err(|e| e.to_string())

@@ -2,7 +2,7 @@
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
-use crumple::config::Config;
+use crumple::config::read_resolved as read_config;
 use crumple::evaluate::{evaluate, load_state};
 use crumple::io::lammps::{Export, Finish};
 use crumple::run::{describe, find_state, run, RunOptions, Simulation};
@@ -181,14 +181,6 @@ fn run_config_of(state: &Path) -> Result<PathBuf> {
         run.display()
     );
     Ok(cfg)
-}
-
-fn read_config(path: &Path) -> Result<Config> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let cfg = Config::from_toml(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-    cfg.resolve()
-        .map_err(|e| anyhow::anyhow!("{}: config error: {e}", path.display()))
 }
 
 fn write_forces(path: &Path, f: &[crumple::Vec3]) -> Result<()> {

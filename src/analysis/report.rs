@@ -20,6 +20,7 @@ use super::work::{
     crumpled_from, cup_end, fit_offset_power, predicted_exponent, r_range_of_window, work_rows,
     Table, WorkRow, CUP_D1_MAX, CUP_RATIO,
 };
+use crate::config::read_resolved as read_config;
 use crate::config::{Config, ModuliKind};
 use anyhow::{Context, Result};
 use std::fmt::Write as _;
@@ -52,14 +53,6 @@ pub fn parse_range(name: &str, r: &str) -> Result<(f64, f64)> {
         Some((lo, hi)) if lo > 0.0 && hi > lo && hi.is_finite() => Ok((lo, hi)),
         _ => anyhow::bail!("{name} = {r}: give LO:HI with 0 < LO < HI (P* values)"),
     }
-}
-
-fn read_config(path: &Path) -> Result<Config> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let cfg = Config::from_toml(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-    cfg.resolve()
-        .map_err(|e| anyhow::anyhow!("{}: config error: {e}", path.display()))
 }
 
 fn write_csv(path: &Path, header: &[&str], rows: &[Vec<String>]) -> Result<()> {
