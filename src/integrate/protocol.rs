@@ -17,7 +17,9 @@
 //! when the wall does not yet touch the sheet, and for the first steps after a level change.
 //!
 //! The run starts in an *approach*: the wall moves in under the first target until the wall
-//! pressure first reaches it; then level 0 starts. Each level lasts `wall.level_steps` steps; its
+//! pressure first reaches [`APPROACH_FRACTION`] of it; then level 0 starts. (A soft, loose ball
+//! creeps: under a constant target the wall pressure can sit a few per cent below it for
+//! ~10⁵ steps, which the first level, at the same target, relaxes anyway.) Each level lasts `wall.level_steps` steps; its
 //! relaxed pressure and radius are the means over its last `wall.level_average_steps` steps.
 //! After the last level the run is finished. A wall that falls to the radius where D1 = 1, or is
 //! pushed out beyond its start radius, stops the run with a [`WallFault`].
@@ -27,6 +29,9 @@
 
 use crate::config::{Config, Stop, WallControl};
 use std::f64::consts::PI;
+
+/// The approach ends when the wall pressure reaches this fraction of the first target.
+pub const APPROACH_FRACTION: f64 = 0.95;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Hold {
@@ -323,7 +328,7 @@ impl Protocol {
         let mut event = StepEvent::None;
         match s.phase {
             Phase::Approach => {
-                if p >= pc.targets[0] {
+                if p >= APPROACH_FRACTION * pc.targets[0] {
                     s.phase = Phase::Level;
                     Self::reset_level(s);
                     event = StepEvent::LevelStarted(0);
