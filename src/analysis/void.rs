@@ -26,7 +26,7 @@
 //!    every bead b (marked bead by bead, touching only the voxels near each bead).
 //! 3. Reachable probe centres: 6-connected flood fill over free voxels, seeded at the free voxels
 //!    of the outer shell R − r_p − √3·voxel < |c| ≤ R − r_p (and, in the box, at the free voxels
-//!    outside I), by spans along x (scanline fill).
+//!    outside I), as connected components of the free runs along x (see `run_fill`).
 //! 4. A voxel is *void* if its centre is within r_p + [`DILATION_SLACK`]·voxel (a first-order
 //!    discretisation correction, 1/4 voxel, see there) of a reached voxel centre and |c| ≤ R. This
 //!    is evaluated with an exact, separable squared Euclidean distance transform in voxel units,
@@ -46,8 +46,8 @@
 //! # Cost
 //! O(N·(r_p + h/2)³/voxel³ + B·D + n²) time, B the voxels of the box, n² the wall cube's
 //! columns; memory one byte per voxel of the box when (r_p/voxel + 1/4)² < 254 (default: 22.04),
-//! otherwise two or four bytes per voxel, plus 4n² bytes for the columns. The flood fill is
-//! serial; all other steps run in parallel. With `CRUMPLE_LOG=crumple::analysis::void=debug` each
+//! otherwise two or four bytes per voxel, plus 4n² bytes for the columns. Every step runs in
+//! parallel but the union–find over the free runs of the flood fill. With `CRUMPLE_LOG=crumple::analysis::void=debug` each
 //! call logs its box and the seconds of its phases. Figures: docs/performance.md, "D2 analysis
 //! cost".
 //!
@@ -533,17 +533,14 @@ fn compute(
     let t_mark = clock.elapsed().as_secs_f64();
 
     // --- Step 3: flood fill, seeded with the outer shell and the free voxels outside I. ---
-    let ring = inner.map(|s| s.grow(1, m));
     let [ixs, iys, izs] = inner;
-    // Per slab: seeds marked, free voxels, seed runs to fill from.
-    type SlabSeeds = (u64, u64, Vec<(u32, u32)>);
-    let seeded: Vec<SlabSeeds> = state
+    // Per slab: seeds marked, free voxels.
+    let seeded: Vec<(u64, u64)> = state
         .par_chunks_mut(nxy)
         .enumerate()
         .map(|(kb, slab)| {
             let dk = bzs.lo + kb as i64;
             let (mut count, mut free) = (0u64, 0u64);
-            let mut runs = Vec::new();
             for (jb, row) in slab.chunks_mut(nx).enumerate() {
                 let dj = bys.lo + jb as i64;
                 let q = dk * dk + dj * dj;
@@ -555,8 +552,6 @@ fn compute(
                 } else {
                     (1, 0)
                 };
-                let in_ring = ring[1].contains(dj) && ring[2].contains(dk);
-                let base = (kb * nxy + jb * nx) as u32;
                 free += row.iter().filter(|&&s| s == FREE).count() as u64;
                 // The seeds: free voxels of [lo, hi] (offsets), the row outside the kept range.
                 let mut seed_segment = |lo: i64, hi: i64| {
@@ -573,12 +568,6 @@ fn compute(
                             ib += 1;
                         }
                         count += (ib - start) as u64;
-                        // Only the part in I widened by one can reach free voxels.
-                        let a = (bxs.lo + start as i64).max(ring[0].lo);
-                        let b = (bxs.lo + ib as i64 - 1).min(ring[0].hi);
-                        if in_ring && a <= b {
-                            runs.push((base + (a - bxs.lo) as u32, base + (b - bxs.lo) as u32));
-                        }
                     }
                 };
                 if keep_lo > keep_hi {
@@ -592,13 +581,12 @@ fn compute(
                     }
                 }
             }
-            (count, free, runs)
+            (count, free)
         })
         .collect();
     let free_in_box: u64 = seeded.iter().map(|s| s.1).sum();
     let mut reached_in_box: u64 = seeded.iter().map(|s| s.0).sum();
-    let runs: Vec<(u32, u32)> = seeded.into_iter().flat_map(|s| s.2).collect();
-    reached_in_box += span_fill(&mut state, nx, nxy, runs);
+    reached_in_box += run_fill(&mut state, nx, ny);
     let t_fill = clock.elapsed().as_secs_f64() - t_mark;
 
     // --- Step 4: saturated squared distance transform of the reached set, counting in C. ---
@@ -744,55 +732,129 @@ fn compute(
     ))
 }
 
-/// Span (scanline) flood fill: every FREE voxel 6-connected to one of the REACHED runs
-/// (first, last linear index, within one row) becomes REACHED; returns how many did. FREE voxels
-/// must not lie on the box's faces (free voxels of the box lie in I, inside the faces) nor the
-/// runs outside I widened by one, so that every neighbour looked at is in the box.
-fn span_fill(state: &mut [u8], nx: usize, nxy: usize, mut stack: Vec<(u32, u32)>) -> u64 {
-    let mut count = 0u64;
-    let extend = |state: &mut [u8], p: usize, count: &mut u64| -> (usize, usize) {
-        let (mut l, mut r) = (p, p);
-        while state[l - 1] == FREE {
-            l -= 1;
+/// Flood fill by runs: every FREE voxel 6-connected through FREE voxels to a REACHED one becomes
+/// REACHED; returns how many did. The grid is rows of `nx` voxels (x fastest), `ny` rows a slab.
+///
+/// A voxel fill touches every voxel several times, branch by branch (≈ 3 ns a voxel, the largest
+/// phase of a loose sheet's void). Here the unit is the *run*, a maximal stretch of a row that is
+/// not BLOCKED: (1) the runs of every row, found with `memchr` (parallel over slabs); (2) the
+/// components of the graph whose edges join overlapping runs of the rows y ± 1 and z ± 1 in the
+/// same slab and the next (union–find, roots the smallest run index, serial over the runs, which
+/// are ~1 per 10³ voxels for a loose sheet); (3) the runs of components holding a REACHED voxel
+/// are filled (parallel). The reached set is the connected components' and so the same whatever
+/// the method and the thread count.
+fn run_fill(state: &mut [u8], nx: usize, ny: usize) -> u64 {
+    let nxy = nx * ny;
+    // (1) Runs, half-open [lo, hi) within their row; per slab, the run count of each row.
+    type SlabRuns = (Vec<[u32; 2]>, Vec<bool>, Vec<u32>);
+    let slabs: Vec<SlabRuns> = state
+        .par_chunks(nxy)
+        .map(|slab| {
+            let (mut runs, mut seeded, mut per_row) =
+                (Vec::new(), Vec::new(), Vec::with_capacity(ny));
+            for row in slab.chunks(nx) {
+                let (mut i, before) = (0, runs.len());
+                while i < nx {
+                    while i < nx && row[i] == BLOCKED {
+                        i += 1;
+                    }
+                    if i == nx {
+                        break;
+                    }
+                    let end = memchr::memchr(BLOCKED, &row[i..]).map_or(nx, |e| i + e);
+                    seeded.push(memchr::memchr(REACHED, &row[i..end]).is_some());
+                    runs.push([i as u32, end as u32]);
+                    i = end;
+                }
+                per_row.push((runs.len() - before) as u32);
+            }
+            (runs, seeded, per_row)
+        })
+        .collect();
+    let rows = slabs.len() * ny;
+    let mut row_start = Vec::with_capacity(rows + 1);
+    row_start.push(0usize);
+    for (_, _, per_row) in &slabs {
+        for &c in per_row {
+            row_start.push(row_start.last().unwrap() + c as usize);
         }
-        while state[r + 1] == FREE {
-            r += 1;
+    }
+    let total = *row_start.last().unwrap();
+    let mut runs = Vec::with_capacity(total);
+    let mut seeded = Vec::with_capacity(total);
+    for (r, s, _) in slabs {
+        runs.extend(r);
+        seeded.extend(s);
+    }
+
+    // (2) Components. parent[i] ≤ i always, so one forward pass flattens the forest.
+    let mut parent: Vec<u32> = (0..total as u32).collect();
+    fn find(parent: &mut [u32], mut a: u32) -> u32 {
+        while parent[a as usize] != a {
+            let up = parent[parent[a as usize] as usize];
+            parent[a as usize] = up;
+            a = up;
         }
-        state[l..=r].fill(REACHED);
-        *count += (r - l + 1) as u64;
-        (l, r)
-    };
-    while let Some((a, b)) = stack.pop() {
-        let (a, b) = (a as usize, b as usize);
-        // The row itself, beyond the run's ends.
-        if state[a - 1] == FREE {
-            let (l, r) = extend(state, a - 1, &mut count);
-            stack.push((l as u32, r as u32));
-        }
-        if state[b + 1] == FREE {
-            let (l, r) = extend(state, b + 1, &mut count);
-            stack.push((l as u32, r as u32));
-        }
-        // The four neighbouring rows.
-        for (up, off) in [(false, nx), (true, nx), (false, nxy), (true, nxy)] {
-            let (lo, hi) = if up {
-                (a + off, b + off)
-            } else {
-                (a - off, b - off)
-            };
-            let mut p = lo;
-            while p <= hi {
-                if state[p] == FREE {
-                    let (l, r) = extend(state, p, &mut count);
-                    stack.push((l as u32, r as u32));
-                    p = r + 1;
+        a
+    }
+    for row in 0..rows {
+        let (y, nz_rows) = (row % ny, rows);
+        let (s, e) = (row_start[row], row_start[row + 1]);
+        for next in [
+            (y + 1 < ny).then_some(row + 1),
+            (row + ny < nz_rows).then_some(row + ny),
+        ]
+        .into_iter()
+        .flatten()
+        {
+            let (mut i, mut j, f) = (s, row_start[next], row_start[next + 1]);
+            while i < e && j < f {
+                let (a, b) = (runs[i], runs[j]);
+                if a[0] < b[1] && b[0] < a[1] {
+                    let (ra, rb) = (find(&mut parent, i as u32), find(&mut parent, j as u32));
+                    if ra != rb {
+                        parent[ra.max(rb) as usize] = ra.min(rb);
+                    }
+                }
+                if a[1] < b[1] {
+                    i += 1;
                 } else {
-                    p += 1;
+                    j += 1;
                 }
             }
         }
     }
-    count
+    for i in 0..total {
+        parent[i] = parent[parent[i] as usize];
+    }
+    let mut root_seeded = vec![false; total];
+    for i in 0..total {
+        if seeded[i] {
+            root_seeded[parent[i] as usize] = true;
+        }
+    }
+
+    // (3) Fill the reached runs, slab by slab.
+    let (runs, parent, root_seeded, row_start) = (&runs, &parent, &root_seeded, &row_start);
+    state
+        .par_chunks_mut(nxy)
+        .enumerate()
+        .map(|(k, slab)| {
+            let mut count = 0u64;
+            for jr in 0..ny {
+                let row = k * ny + jr;
+                for i in row_start[row]..row_start[row + 1] {
+                    if root_seeded[parent[i] as usize] {
+                        let [lo, hi] = runs[i].map(|v| v as usize);
+                        let cells = &mut slab[jr * nx + lo..jr * nx + hi];
+                        count += cells.iter().filter(|&&c| c == FREE).count() as u64;
+                        cells.fill(REACHED);
+                    }
+                }
+            }
+            count
+        })
+        .sum()
 }
 
 struct Geometry<'a> {
@@ -1134,6 +1196,64 @@ mod tests {
         let mut x: Vec<Vec3> = (0..1500).map(|_| rng.in_ball(5.0)).collect();
         x.extend(fibonacci_shell(3.0, 0.8));
         x
+    }
+
+    /// The run fill reaches exactly the voxels a breadth-first fill over 6-neighbours reaches,
+    /// on random grids from sparse to dense obstacles, with seeds anywhere (faces included).
+    #[test]
+    fn run_fill_matches_breadth_first_fill() {
+        let mut rng = SplitMix(7);
+        let (mut some_reached, mut some_left) = (false, false);
+        for (case, &blocked) in [0.05, 0.3, 0.55, 0.7].iter().cycle().take(12).enumerate() {
+            let (nx, ny, nz) = (17 + case % 5, 9 + case % 3, 11 + case % 4);
+            let mut grid: Vec<u8> = (0..nx * ny * nz)
+                .map(|_| if rng.next() < blocked { BLOCKED } else { FREE })
+                .collect();
+            for _ in 0..3 {
+                let i = (rng.next() * grid.len() as f64) as usize;
+                if grid[i] == FREE {
+                    grid[i] = REACHED;
+                }
+            }
+            let mut reference = grid.clone();
+            let mut queue: Vec<usize> = (0..grid.len()).filter(|&i| grid[i] == REACHED).collect();
+            let mut added = 0u64;
+            while let Some(i) = queue.pop() {
+                let (x, y, z) = (i % nx, i / nx % ny, i / (nx * ny));
+                let mut visit = |j: usize| {
+                    if reference[j] == FREE {
+                        reference[j] = REACHED;
+                        added += 1;
+                        queue.push(j);
+                    }
+                };
+                if x > 0 {
+                    visit(i - 1)
+                }
+                if x + 1 < nx {
+                    visit(i + 1)
+                }
+                if y > 0 {
+                    visit(i - nx)
+                }
+                if y + 1 < ny {
+                    visit(i + nx)
+                }
+                if z > 0 {
+                    visit(i - nx * ny)
+                }
+                if z + 1 < nz {
+                    visit(i + nx * ny)
+                }
+            }
+            let count = run_fill(&mut grid, nx, ny);
+            assert_eq!(count, added, "case {case}");
+            assert!(grid == reference, "case {case}");
+            some_reached |= added > 0;
+            some_left |= grid.contains(&FREE);
+        }
+        // Both outcomes occur: voxels the fill reaches and free voxels it cannot.
+        assert!(some_reached && some_left);
     }
 
     fn brute_1d(f: &[u32], inf: u32) -> Vec<u32> {
