@@ -878,6 +878,22 @@ pub fn run(cfg: &Config, dir: &Path, resume: bool, opts: &RunOptions) -> Result<
                     .pressure
                     .as_ref()
                     .expect("levels in pressure mode");
+                // More capped steps than the level has before its averaging window: the wall
+                // still ran at its speed limit while the pressure was averaged.
+                if l.capped > l.steps - pc.average_steps {
+                    bar.suspend(|| {
+                        warn!(
+                            level = l.level,
+                            capped = l.capped,
+                            steps = l.steps,
+                            "the wall was still moving at its speed limit in the level's averaging \
+                             window, so this level is not relaxed (P* {p_star:.4} for a target of \
+                             {:.4}); give the levels more steps (wall.level_steps) or the wall a \
+                             higher speed limit (wall.speed)",
+                            l.p_star_target
+                        )
+                    });
+                }
                 let row = LevelRow {
                     level: l.level,
                     step,
