@@ -137,14 +137,11 @@ impl Model {
         plastic_update: bool,
     ) -> Result<(), Fault> {
         let mut clock = Clock::start();
-        {
-            use rayon::prelude::*;
-            f.par_iter_mut()
-                .with_min_len(crate::par::CHUNK)
-                .for_each(|v| *v = Vec3::ZERO);
-        }
         self.wca.nlist.update(topo, x);
         clock.lap(&mut self.times.neighbor);
+        // WCA first: its per-bead loop writes every force, so no pass zeroes them.
+        self.wca.set_forces_checked(x, f)?;
+        clock.lap(&mut self.times.wca);
         // Stretching, bending and the triangle barrier in one sweep (bending.rs, module doc).
         self.bending.add_bonded_forces(
             topo,
@@ -155,8 +152,6 @@ impl Model {
             &self.barrier,
         )?;
         clock.lap(&mut self.times.bonded);
-        self.wca.add_forces_checked(topo, x, f)?;
-        clock.lap(&mut self.times.wca);
         self.wall.add_forces_checked(x, f)?;
         clock.lap(&mut self.times.wall);
         Ok(())

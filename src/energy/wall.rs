@@ -57,6 +57,14 @@ impl Wall {
         self.partial.resize(x.len().div_ceil(CHUNK), 0.0);
         let mut partial = std::mem::take(&mut self.partial);
         let me = &*self;
+        // Beads well inside R − r_c feel nothing: one compare of |r|² instead of a square root
+        // (the margin keeps every bead the exact test would give a force on the slow path).
+        let inner = self.radius - self.form.cutoff();
+        let skip2 = if inner > 0.0 {
+            (inner * (1.0 - 1e-12)).powi(2)
+        } else {
+            -1.0
+        };
         f.par_chunks_mut(CHUNK)
             .zip(partial.par_iter_mut())
             .enumerate()
@@ -64,7 +72,11 @@ impl Wall {
                 let mut sum = 0.0;
                 for (k, fi) in fc.iter_mut().enumerate() {
                     let i = c * CHUNK + k;
-                    let r = x[i].length();
+                    let r2 = x[i].length_squared();
+                    if r2 < skip2 {
+                        continue;
+                    }
+                    let r = r2.sqrt();
                     if !(r < me.radius) {
                         bad.fetch_min(i, Ordering::Relaxed);
                         continue;

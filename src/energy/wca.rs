@@ -75,12 +75,23 @@ impl Wca {
         0.5 * e
     }
 
+    /// Adds the pair forces to `f`; the first overlap below the limit is a fault.
     pub fn add_forces_checked(
         &self,
         _topo: &Topology,
         x: &[Vec3],
         f: &mut [Vec3],
     ) -> Result<(), Fault> {
+        self.pair_forces::<true>(x, f)
+    }
+
+    /// As [`Self::add_forces_checked`], but overwriting `f` with the pair forces (the first
+    /// term of a step's force evaluation).
+    pub fn set_forces_checked(&self, x: &[Vec3], f: &mut [Vec3]) -> Result<(), Fault> {
+        self.pair_forces::<false>(x, f)
+    }
+
+    fn pair_forces<const ADD: bool>(&self, x: &[Vec3], f: &mut [Vec3]) -> Result<(), Fault> {
         let form = self.form;
         let rc2 = form.cutoff().powi(2);
         let lim2 = (self.overlap_limit * form.sigma).powi(2);
@@ -102,7 +113,11 @@ impl Wca {
                         acc += d * form.eval(r2).1;
                     }
                 }
-                *fi += acc;
+                if ADD {
+                    *fi += acc;
+                } else {
+                    *fi = acc;
+                }
             });
         match bad.into_inner() {
             u64::MAX => Ok(()),

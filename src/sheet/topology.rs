@@ -235,9 +235,11 @@ impl Topology {
 }
 
 /// Rows per strip. A hinge spans three lattice rows, so strips of W ≥ 2 rows that are two apart
-/// share no bead; 4 keeps blocks large (≈ 3000 hinges at R0 = 130) and still gives the paper's
-/// sheet ≈ 37 strips, enough to keep many threads busy.
-const STRIP_ROWS: i32 = 4;
+/// share no bead. W = 2 gives the paper's sheet ≈ 75 strips of ≈ 1500 hinges: on two threads the
+/// last block of a class leaves half the time idle that W = 4's blocks did (the R0 = 130 state at
+/// D1 = 0.3: 1 → 2 threads 1.76 → 1.84 in the best of three, 2026-12-13), while the hinge runs,
+/// which go along rows, stay as long.
+const STRIP_ROWS: i32 = 2;
 
 /// Index ranges of items (hinges or triangles) in two classes; no bead belongs to two blocks of
 /// one class, so a class's blocks may run in parallel.
