@@ -798,11 +798,11 @@ fn run_fill(state: &mut [u8], nx: usize, ny: usize) -> u64 {
         a
     }
     for row in 0..rows {
-        let (y, nz_rows) = (row % ny, rows);
         let (s, e) = (row_start[row], row_start[row + 1]);
+        // The rows y + 1 (same slab) and z + 1 (next slab).
         for next in [
-            (y + 1 < ny).then_some(row + 1),
-            (row + ny < nz_rows).then_some(row + ny),
+            (row % ny + 1 < ny).then_some(row + 1),
+            (row + ny < rows).then_some(row + ny),
         ]
         .into_iter()
         .flatten()
