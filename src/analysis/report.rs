@@ -851,7 +851,8 @@ pub fn analyze(opts: &AnalyzeOptions) -> Result<String> {
                         color: k,
                     });
                 }
-                if let Some(w) = sf.whole.first() {
+                // A best form with a parameter at its bound is not a fit: listed, not drawn.
+                if let Some(w) = sf.whole.first().filter(|w| !w.at_bound) {
                     top.push(Series::new(
                         format!(
                             "whole range ({}): {}, AICc weight {:.2}",

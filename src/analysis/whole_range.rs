@@ -152,8 +152,8 @@ pub struct WholeRangeFit {
     /// AICc minus the lowest AICc of the compared forms, and the Akaike weight.
     pub delta_aicc: f64,
     pub weight: f64,
-    /// A parameter ended on a bound (D_max at max D or at its upper limit, β or b at 0):
-    /// the form is then degenerate on these data.
+    /// A parameter ended on a bound (the exponent m at 1e-3 or 1e3, D_max at max D or at its upper
+    /// limit, β or b at 0): the form is then degenerate on these data, and is not drawn.
     pub at_bound: bool,
     /// Successful bootstrap refits.
     pub boots: usize,
@@ -422,8 +422,11 @@ pub fn fit_whole_range(
         };
         let dmax_data = pts[n - 1].0;
         let near = |v: f64, b: f64| (v - b).abs() <= 1e-4 * b.abs().max(1e-12);
-        let at_bound = (k >= 3
-            && (near(q[2], dmax_data * (1.0 + 1e-6)) || near(q[2], dmax_data * DMAX_UPPER)))
+        // The exponent m = 1/s pinned at 1e-3 or 1e3 is no fit either (D flat or vertical).
+        let at_bound = near(q[1], 1e-3)
+            || near(q[1], 1e3)
+            || (k >= 3
+                && (near(q[2], dmax_data * (1.0 + 1e-6)) || near(q[2], dmax_data * DMAX_UPPER)))
             || (k == 4 && q[3] <= 1e-8);
         let (pmin, pmax) = pts.iter().fold((f64::MAX, f64::MIN), |(a, b), &(_, y)| {
             (a.min(y.exp()), b.max(y.exp()))
