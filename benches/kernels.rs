@@ -102,7 +102,7 @@ fn kernels(c: &mut Criterion) {
             b.iter_batched_ref(
                 || (sim.sys.x.clone(), sim.sys.v.clone()),
                 |(x, v)| {
-                    integ.first_half(x, v, &f, step);
+                    integ.first_half(x, v, &f, step, None);
                     integ.second_half(v, &f);
                 },
                 BatchSize::LargeInput,

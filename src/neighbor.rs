@@ -34,6 +34,9 @@ pub struct NeighborList {
     sorted_x: [Vec<f64>; 3],
     /// Number of builds so far.
     pub builds: u64,
+    /// max |x − x_ref|² of the positions the next [`Self::update`] gets, when whoever moved the
+    /// beads computed it on the way (the integrator's position update): saves the check's pass.
+    moved2: Option<f64>,
 }
 
 /// ⌊v⌋ as an integer, without `f64::floor` (a library call on baseline x86-64, which has no
@@ -100,6 +103,7 @@ impl NeighborList {
             order: Vec::new(),
             sorted_x: [Vec::new(), Vec::new(), Vec::new()],
             builds: 0,
+            moved2: None,
         }
     }
 
@@ -119,14 +123,34 @@ impl NeighborList {
         if self.x_ref.len() != x.len() {
             return true;
         }
-        let lim = 0.25 * self.skin * self.skin;
         let xr = &self.x_ref;
-        crate::par::par_max(x.len(), |i| (x[i] - xr[i]).length_squared()) > lim
+        self.too_far(crate::par::par_max(x.len(), |i| {
+            (x[i] - xr[i]).length_squared()
+        }))
+    }
+
+    fn too_far(&self, moved2: f64) -> bool {
+        moved2 > 0.25 * self.skin * self.skin
+    }
+
+    /// The positions of the last build, for [`Self::set_moved`]; `None` before the first.
+    pub fn reference(&self) -> Option<&[Vec3]> {
+        (!self.x_ref.is_empty()).then_some(&self.x_ref[..])
+    }
+
+    /// Tells the next [`Self::update`] the largest |x − x_ref|² of the positions it will get
+    /// (computed exactly as [`Self::needs_rebuild`] does, so the decision is the same).
+    pub fn set_moved(&mut self, moved2: f64) {
+        self.moved2 = Some(moved2);
     }
 
     /// Rebuilds if needed; returns whether it did.
     pub fn update(&mut self, topo: &Topology, x: &[Vec3]) -> bool {
-        if self.needs_rebuild(x) {
+        let rebuild = match self.moved2.take() {
+            Some(m) if self.x_ref.len() == x.len() => self.too_far(m),
+            _ => self.needs_rebuild(x),
+        };
+        if rebuild {
             self.build(topo, x);
             true
         } else {

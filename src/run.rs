@@ -408,7 +408,12 @@ impl Simulation {
         // The wall's radius and total normal force at the start of the step (for the work).
         let (r_before, force_before) = (self.pstate.radius, s.model.wall.normal_force);
         let mut clock = Clock::start();
-        self.integrator.first_half(&mut s.x, &mut s.v, &s.f, s.step);
+        let x_ref = s.model.wca.nlist.reference();
+        self.integrator
+            .first_half(&mut s.x, &mut s.v, &s.f, s.step, x_ref);
+        if x_ref.is_some() {
+            s.model.wca.nlist.set_moved(self.integrator.moved2);
+        }
         s.step += 1;
         // Speed mode moves the wall here; pressure mode in `drift_wall` (the other is a no-op).
         let ev = self.protocol.advance(&mut self.pstate, s.step, ke);

@@ -64,6 +64,7 @@ struct Partial {
     dx2: f64,
     beta_dx: f64,
     limit_heat: f64,
+    moved2: f64,
 }
 
 #[derive(Debug, Clone)]
@@ -83,6 +84,8 @@ pub struct Langevin {
     pub heat: f64,
     /// Kinetic energy the displacement limit removed in the last step, Σ½(1 − s²)|v′|².
     pub limit_heat: f64,
+    /// max |x − x_ref|² after the last position update, when given reference positions.
+    pub moved2: f64,
     partial: Vec<Partial>,
 }
 
@@ -98,6 +101,7 @@ impl Langevin {
             limited: 0,
             heat: 0.0,
             limit_heat: 0.0,
+            moved2: 0.0,
             partial: Vec::new(),
         }
     }
@@ -108,8 +112,18 @@ impl Langevin {
     }
 
     /// Position update and the first part of the velocity update, from step `step` to
-    /// `step + 1`, with the forces `f` of the current positions.
-    pub fn first_half(&mut self, x: &mut [Vec3], v: &mut [Vec3], f: &[Vec3], step: u64) {
+    /// `step + 1`, with the forces `f` of the current positions. With `x_ref` (as long as `x`),
+    /// also the largest |x − x_ref|² of the new positions, in [`Self::moved2`] (the neighbour
+    /// list's displacement check, done here while the positions are in registers).
+    pub fn first_half(
+        &mut self,
+        x: &mut [Vec3],
+        v: &mut [Vec3],
+        f: &[Vec3],
+        step: u64,
+        x_ref: Option<&[Vec3]>,
+    ) {
+        let x_ref = x_ref.filter(|r| r.len() == x.len());
         let dt = self.dt;
         let (a, b) = self.coefficients();
         let sigma = (2.0 * self.gamma * self.temperature * dt).sqrt() * 12f64.sqrt();
@@ -129,7 +143,7 @@ impl Langevin {
             .for_each(|(c, (((xc, vc), fc), part))| {
                 let mut g = thermal.then(|| noise.at(step + 1, c * CHUNK));
                 let mut p = Partial::default();
-                for ((xi, vi), fi) in xc.iter_mut().zip(vc.iter_mut()).zip(fc) {
+                for (k, ((xi, vi), fi)) in xc.iter_mut().zip(vc.iter_mut()).zip(fc).enumerate() {
                     let beta = match g.as_mut() {
                         Some(g) => {
                             let [p, q, r] = g.next3();
@@ -158,6 +172,10 @@ impl Langevin {
                     }
                     *xi += dx;
                     p.u2 += dx.length_squared();
+                    if let Some(xr) = x_ref {
+                        let i = c * CHUNK + k;
+                        p.moved2 = p.moved2.max((*xi - xr[i]).length_squared());
+                    }
                 }
                 p.u2 *= u_scale;
                 *part = p;
@@ -171,6 +189,7 @@ impl Langevin {
             .fold((0.0, 0.0), |(a, b), p| (a + p.dx2, b + p.beta_dx));
         self.heat = self.gamma / dt * dx2 - beta_dx / dt;
         self.limit_heat = self.partial.iter().map(|p| p.limit_heat).sum();
+        self.moved2 = self.partial.iter().map(|p| p.moved2).fold(0.0, f64::max);
     }
 
     /// The closing velocity update with the forces of the new positions.
@@ -212,7 +231,7 @@ mod tests {
         let (mut q, mut gross) = (0.0, 0.0);
         for s in 0..steps {
             let x0 = x.clone();
-            lv.first_half(&mut x, &mut v, &f, s as u64);
+            lv.first_half(&mut x, &mut v, &f, s as u64, None);
             force(&x, &mut f);
             lv.second_half(&mut v, &f);
             q += lv.heat;
@@ -259,7 +278,7 @@ mod tests {
         let mut v = vec![Vec3::new(0.1, -0.2, 0.3); 10];
         let f = vec![Vec3::new(-1.0, 0.5, 0.0); 10];
         let mut lv = Langevin::new(0.01, 0.0, 1.0, Noise::new(1), f64::INFINITY);
-        lv.first_half(&mut x, &mut v, &f, 0);
+        lv.first_half(&mut x, &mut v, &f, 0, None);
         assert_eq!(lv.heat, 0.0);
         assert_eq!(lv.limit_heat, 0.0);
     }
