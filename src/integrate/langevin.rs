@@ -282,4 +282,30 @@ mod tests {
         assert_eq!(lv.heat, 0.0);
         assert_eq!(lv.limit_heat, 0.0);
     }
+
+    /// The displacement reported for the neighbour list is exactly the check's own maximum,
+    /// over more beads than one chunk, on several threads.
+    #[test]
+    fn moved_is_the_exact_largest_displacement() {
+        let n = 3 * CHUNK + 5;
+        let x_ref: Vec<Vec3> = (0..n).map(|i| Vec3::new(i as f64, 0.5, -1.0)).collect();
+        let mut x = x_ref.clone();
+        let mut v: Vec<Vec3> = (0..n)
+            .map(|i| Vec3::new((i % 7) as f64 * 0.1, -((i % 5) as f64) * 0.2, 0.05))
+            .collect();
+        let f = vec![Vec3::new(0.3, 0.1, -0.2); n];
+        let mut lv = Langevin::new(0.01, 1.0, 0.5, Noise::new(3), f64::INFINITY);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(3)
+            .build()
+            .unwrap();
+        pool.install(|| lv.first_half(&mut x, &mut v, &f, 0, Some(&x_ref)));
+        let direct = x
+            .iter()
+            .zip(&x_ref)
+            .map(|(a, b)| (*a - *b).length_squared())
+            .fold(0.0, f64::max);
+        assert!(direct > 0.0);
+        assert_eq!(lv.moved2, direct);
+    }
 }
