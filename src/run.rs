@@ -420,9 +420,11 @@ impl Simulation {
         self.protocol.drift_wall(&mut self.pstate, force_before)?;
         s.model.wall.radius = self.pstate.radius;
         clock.lap(&mut s.model.times.integrate);
-        s.model.forces(&s.sheet.topology, &s.x, &mut s.f, true)?;
+        // The closing half kick (`Langevin::second_half`) rides on the last force sweep.
+        let kick = Some((&mut s.v[..], self.integrator.kick_factor()));
+        s.model
+            .forces_then(&s.sheet.topology, &s.x, &mut s.f, true, kick)?;
         let mut clock = Clock::start();
-        self.integrator.second_half(&mut s.v, &s.f);
         let p = s.model.wall.last_pressure();
         let force_after = s.model.wall.normal_force;
         let level_ev = self.protocol.kick_wall(&mut self.pstate, p, force_after);

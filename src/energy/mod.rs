@@ -136,6 +136,19 @@ impl Model {
         f: &mut [Vec3],
         plastic_update: bool,
     ) -> Result<(), Fault> {
+        self.forces_then(topo, x, f, plastic_update, None)
+    }
+
+    /// [`Self::forces`], then v += h·f with the final forces (`kick = (v, h)`, the integrator's
+    /// closing half kick), in the last sweep (the wall's; see [`Wall::add_forces_then`]).
+    pub fn forces_then(
+        &mut self,
+        topo: &Topology,
+        x: &[Vec3],
+        f: &mut [Vec3],
+        plastic_update: bool,
+        kick: Option<(&mut [Vec3], f64)>,
+    ) -> Result<(), Fault> {
         let mut clock = Clock::start();
         self.wca.nlist.update(topo, x);
         clock.lap(&mut self.times.neighbor);
@@ -152,7 +165,7 @@ impl Model {
             &self.barrier,
         )?;
         clock.lap(&mut self.times.bonded);
-        self.wall.add_forces_checked(x, f)?;
+        self.wall.add_forces_then(x, f, kick)?;
         clock.lap(&mut self.times.wall);
         Ok(())
     }

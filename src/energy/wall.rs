@@ -3,7 +3,7 @@
 //! the beads' normal forces on the wall over its area, P = Σ(−U'(d)) / (4πR²) = −∂E_wall/∂V.
 
 use super::{EnergyTerm, Fault, WcaForm};
-use crate::par::{det_sum, CHUNK};
+use crate::par::{det_sum, SharedMut, CHUNK};
 use crate::sheet::Topology;
 use crate::Vec3;
 use rayon::prelude::*;
@@ -53,6 +53,23 @@ impl Wall {
 
     /// Adds the wall forces and records the total normal force (deterministically summed).
     pub fn add_forces_checked(&mut self, x: &[Vec3], f: &mut [Vec3]) -> Result<(), Fault> {
+        self.add_forces_then(x, f, None)
+    }
+
+    /// As [`Self::add_forces_checked`], and then, with `kick = (v, h)`, v += h·f for every bead
+    /// with its final force: the wall is the last term of a step's forces, so the integrator's
+    /// closing half kick rides on this sweep instead of a pass of its own (the same arithmetic
+    /// as `Langevin::second_half`).
+    pub fn add_forces_then(
+        &mut self,
+        x: &[Vec3],
+        f: &mut [Vec3],
+        kick: Option<(&mut [Vec3], f64)>,
+    ) -> Result<(), Fault> {
+        let kick = kick.map(|(v, h)| {
+            assert_eq!(v.len(), f.len());
+            (SharedMut(v.as_mut_ptr()), h)
+        });
         let bad = AtomicUsize::new(usize::MAX);
         self.partial.resize(x.len().div_ceil(CHUNK), 0.0);
         let mut partial = std::mem::take(&mut self.partial);
@@ -73,19 +90,22 @@ impl Wall {
                 for (k, fi) in fc.iter_mut().enumerate() {
                     let i = c * CHUNK + k;
                     let r2 = x[i].length_squared();
-                    if r2 < skip2 {
-                        continue;
+                    if r2 >= skip2 {
+                        let r = r2.sqrt();
+                        if r < me.radius {
+                            let (_, fn_) = me.eval(r);
+                            if fn_ != 0.0 {
+                                // Pushes toward the centre.
+                                *fi -= x[i] * (fn_ / r);
+                                sum += fn_;
+                            }
+                        } else {
+                            bad.fetch_min(i, Ordering::Relaxed);
+                        }
                     }
-                    let r = r2.sqrt();
-                    if !(r < me.radius) {
-                        bad.fetch_min(i, Ordering::Relaxed);
-                        continue;
-                    }
-                    let (_, fn_) = me.eval(r);
-                    if fn_ != 0.0 {
-                        // Pushes toward the centre.
-                        *fi -= x[i] * (fn_ / r);
-                        sum += fn_;
+                    if let Some((v, h)) = kick {
+                        // SAFETY: bead i belongs to this chunk only; v has f's length.
+                        unsafe { *v.get(i) += *fi * h };
                     }
                 }
                 *part = sum;

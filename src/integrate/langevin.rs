@@ -192,9 +192,15 @@ impl Langevin {
         self.moved2 = self.partial.iter().map(|p| p.moved2).fold(0.0, f64::max);
     }
 
-    /// The closing velocity update with the forces of the new positions.
+    /// The factor h of the closing velocity update v += h·f.
+    pub fn kick_factor(&self) -> f64 {
+        0.5 * self.dt
+    }
+
+    /// The closing velocity update with the forces of the new positions. (A run applies it in
+    /// the wall's force sweep, `Model::forces_then`, with the same arithmetic.)
     pub fn second_half(&self, v: &mut [Vec3], f: &[Vec3]) {
-        let h = 0.5 * self.dt;
+        let h = self.kick_factor();
         v.par_iter_mut()
             .with_min_len(CHUNK)
             .zip(f.par_iter())
