@@ -153,6 +153,8 @@ pub struct Info {
     pub d1_start: f64,
     pub stop_radius: Option<f64>,
     pub estimated_steps: Option<u64>,
+    /// Pressure mode: the approach's most steps (not in `estimated_steps`).
+    pub approach_max_steps: Option<u64>,
     pub expected_memory_bytes: usize,
 }
 
@@ -212,6 +214,7 @@ pub fn describe(cfg: &Config) -> Info {
             _ => None,
         },
         estimated_steps: protocol.estimated_steps(r_start),
+        approach_max_steps: protocol.approach_max_steps(r_start),
         expected_memory_bytes: expected,
     }
 }

@@ -461,8 +461,16 @@ impl Protocol {
         }
     }
 
+    /// Pressure mode: the most steps the approach can take, the wall moving at its speed limit
+    /// from `r_start` to the radius where D1 = 1 (where it would stop the run). The approach
+    /// ends where the ball holds the first target, which is not known before the run.
+    pub fn approach_max_steps(&self, r_start: f64) -> Option<u64> {
+        let pc = self.pressure.as_ref()?;
+        Some(((r_start - pc.r_min).max(0.0) / (self.speed * self.dt)).ceil() as u64)
+    }
+
     /// An estimate of the total number of steps: when the stop is a radius (speed mode), or the
-    /// ramp's levels (pressure mode, without the approach).
+    /// ramp's levels (pressure mode, without the approach: see [`Self::approach_max_steps`]).
     pub fn estimated_steps(&self, r_start: f64) -> Option<u64> {
         let hold_steps: u64 = self.holds.iter().map(|h| h.steps).sum();
         let by_radius = match (&self.pressure, self.stop) {
@@ -617,6 +625,22 @@ mod pressure_tests {
             assert_eq!(l.steps, 4000);
         }
         assert!(ends[1].r_mean < ends[0].r_mean);
+    }
+
+    /// The approach's bound: the wall at its speed limit from the start to the D1 = 1 radius; the
+    /// levels are counted apart; speed mode has no approach.
+    #[test]
+    fn approach_bound_and_level_count() {
+        let p = protocol(vec![100.0, 300.0], None);
+        // (11 − 1) / (0.5 · 0.01) = 2000 steps.
+        assert_eq!(p.approach_max_steps(11.0), Some(2000));
+        assert_eq!(p.estimated_steps(11.0), Some(8000));
+        let speed = Protocol {
+            pressure: None,
+            ..protocol(vec![100.0], Some(Stop::Radius(10.0)))
+        };
+        assert_eq!(speed.approach_max_steps(11.0), None);
+        assert_eq!(speed.estimated_steps(11.0), Some(200));
     }
 
     /// A stop radius ends the ramp early.
