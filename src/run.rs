@@ -781,9 +781,15 @@ pub fn run(cfg: &Config, dir: &Path, resume: bool, opts: &RunOptions) -> Result<
     }
     let r_start = sim.cfg.wall.r_start.unwrap();
     info!(beads = sim.sys.beads(), step = sim.sys.step, "running");
+    // Pressure mode counts the levels, plus, while the wall approaches, the most steps the rest
+    // of the approach can take; the length is set right once level 0 starts.
+    let approach = (sim.pstate.phase == Phase::Approach)
+        .then(|| sim.protocol.approach_max_steps(sim.pstate.radius))
+        .flatten()
+        .unwrap_or(0);
     let bar = progress_bar(
         opts.progress,
-        sim.protocol.estimated_steps(r_start),
+        sim.protocol.estimated_steps(r_start).map(|s| s + approach),
         sim.sys.step,
     );
     let t0 = Instant::now();
@@ -861,14 +867,20 @@ pub fn run(cfg: &Config, dir: &Path, resume: bool, opts: &RunOptions) -> Result<
                 };
                 out.holds.write(&row).map_err(io_err(out.holds.path()))?;
             }
-            StepEvent::LevelStarted(k) => bar.suspend(|| {
-                info!(
-                    level = k,
-                    r_wall = sim.pstate.radius,
-                    step,
-                    "the wall presses with the first target: level 0 started"
-                )
-            }),
+            StepEvent::LevelStarted(k) => {
+                if let Some(levels) = sim.protocol.estimated_steps(r_start) {
+                    let len = step + levels;
+                    bar.set_length(max_steps.map_or(len, |m| len.min(m)));
+                }
+                bar.suspend(|| {
+                    info!(
+                        level = k,
+                        r_wall = sim.pstate.radius,
+                        step,
+                        "the wall presses with the first target: level 0 started"
+                    )
+                })
+            }
             StepEvent::LevelEnded(l) => {
                 let p_star = sim.p_star(l.pressure);
                 bar.suspend(|| {
