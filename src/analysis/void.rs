@@ -183,24 +183,15 @@ pub fn void_cross_section(
     // Mark bead cells (pixel centre strictly inside a bead) at z = 0.
     let rb = opts.bead_radius;
     let whole = Span { lo: -m, hi: m };
-    for p in x.iter().filter(|p| p.z.abs() < rb) {
-        let rem_z = rb * rb - p.z * p.z;
-        let (jlo, jhi) = offset_range(p.y, rem_z.sqrt(), v, whole);
-        for dj in jlo..=jhi {
-            let dy = dj as f64 * v - p.y;
-            let rem = rem_z - dy * dy;
-            if rem <= 0.0 {
-                continue;
-            }
-            let (ilo, ihi) = offset_range(p.x, rem.sqrt(), v, whole);
-            for di in ilo..=ihi {
-                let dx = di as f64 * v - p.x;
-                let cell = &mut cells[(dj + m) as usize * n + (di + m) as usize];
-                if dx * dx + dy * dy + p.z * p.z < rb * rb && *cell != CELL_OUTSIDE {
+    for p in x {
+        ball_rows(*p, 0.0, rb, v, [whole, whole], |dj, ilo, ihi| {
+            let row = (dj + m) as usize * n;
+            for cell in &mut cells[row + (ilo + m) as usize..=row + (ihi + m) as usize] {
+                if *cell != CELL_OUTSIDE {
                     *cell = CELL_BEAD;
                 }
             }
-        }
+        });
     }
     Ok(CrossSection {
         width: n,
@@ -297,6 +288,48 @@ fn offset_range(c: f64, s: f64, v: f64, span: Span) -> (i64, i64) {
     let lo = ((c - s) / v).floor() as i64;
     let hi = ((c + s) / v).ceil() as i64;
     (lo.clamp(span.lo, span.hi), hi.clamp(span.lo, span.hi))
+}
+
+/// The cells of the plane z = `z` strictly inside the ball of radius `rb` at `p`, row by row:
+/// for every row offset j in `spans[1]`, `row(j, ilo, ihi)` with the cells ilo..=ihi (offsets in
+/// `spans[0]`) whose centres (i·v, j·v, z) satisfy |c − p|² < rb². The ball meets a row in an
+/// interval, so only its ends are tested one by one; the bead marking of the void and of its
+/// cross-section both use this, with the same comparison.
+fn ball_rows(
+    p: Vec3,
+    z: f64,
+    rb: f64,
+    v: f64,
+    spans: [Span; 2],
+    mut row: impl FnMut(i64, i64, i64),
+) {
+    let dz = z - p.z;
+    let rem_z = rb * rb - dz * dz;
+    if rem_z <= 0.0 {
+        return;
+    }
+    let (jlo, jhi) = offset_range(p.y, rem_z.sqrt(), v, spans[1]);
+    for j in jlo..=jhi {
+        let dy = j as f64 * v - p.y;
+        let rem = rem_z - dy * dy;
+        if rem <= 0.0 {
+            continue;
+        }
+        let (mut ilo, mut ihi) = offset_range(p.x, rem.sqrt(), v, spans[0]);
+        let inside = |i: i64| {
+            let dx = i as f64 * v - p.x;
+            dx * dx + dy * dy + dz * dz < rb * rb
+        };
+        while ilo <= ihi && !inside(ilo) {
+            ilo += 1;
+        }
+        while ihi >= ilo && !inside(ihi) {
+            ihi -= 1;
+        }
+        if ilo <= ihi {
+            row(j, ilo, ihi);
+        }
+    }
 }
 
 /// Largest k ≥ 0 with q + k² ≤ r2 (compared as f64, like every radius test here), or −1 if
@@ -496,37 +529,10 @@ fn compute(
             }
             let zk = dk as f64 * v;
             for &b in &bins[bin_count[kb]..bin_count[kb + 1]] {
-                let p = x[b as usize];
-                let dz = zk - p.z;
-                let rem_z = rb * rb - dz * dz;
-                if rem_z <= 0.0 {
-                    continue;
-                }
-                let (jlo, jhi) = offset_range(p.y, rem_z.sqrt(), v, bys);
-                for j in jlo..=jhi {
-                    let dy = j as f64 * v - p.y;
-                    let rem = rem_z - dy * dy;
-                    if rem <= 0.0 {
-                        continue;
-                    }
-                    let (mut ilo, mut ihi) = offset_range(p.x, rem.sqrt(), v, bxs);
-                    let inside = |i: i64| {
-                        let dx = i as f64 * v - p.x;
-                        dx * dx + dy * dy + dz * dz < rb * rb
-                    };
-                    // The ball meets the row in an interval: test its ends exactly, fill between.
-                    while ilo <= ihi && !inside(ilo) {
-                        ilo += 1;
-                    }
-                    while ihi >= ilo && !inside(ihi) {
-                        ihi -= 1;
-                    }
-                    if ilo <= ihi {
-                        let jr = (j - bys.lo) as usize * nx;
-                        slab[jr + (ilo - bxs.lo) as usize..=jr + (ihi - bxs.lo) as usize]
-                            .fill(BLOCKED);
-                    }
-                }
+                ball_rows(x[b as usize], zk, rb, v, [bxs, bys], |j, ilo, ihi| {
+                    let jr = (j - bys.lo) as usize * nx;
+                    slab[jr + (ilo - bxs.lo) as usize..=jr + (ihi - bxs.lo) as usize].fill(BLOCKED);
+                });
             }
         });
     drop(bins);
