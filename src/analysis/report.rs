@@ -114,17 +114,32 @@ struct SeriesFits {
 struct RunResult {
     dir: PathBuf,
     label: String,
+    /// The wall was pressure-controlled (the relaxed states are the snapshots at the levels' ends).
+    pressure: bool,
     rows: Vec<DensityRow>,
     work: Vec<WorkRow>,
     fits: Vec<SeriesFits>,
 }
 
-/// The P* window of the whole-range fits of a series.
-fn whole_window(opts: &AnalyzeOptions, power: Option<&PowerLaw>) -> (f64, f64) {
+/// The P* window of the whole-range fits of a series `pts` (P*, D): given, or from the lower
+/// end of the power-law window, or (without one) from the pressure where D is lowest. Every
+/// whole-range form increases with P*, and D2 falls before it rises (the void of a loose ball is
+/// a larger share of V than the bead volume gained), so the falling branch has no place in them.
+fn whole_window(
+    opts: &AnalyzeOptions,
+    power: Option<&PowerLaw>,
+    pts: &[(f64, f64)],
+) -> (f64, f64) {
     match (opts.whole_range, power) {
         (Some(w), _) => w,
         (None, Some(f)) => (f.p_min, f64::INFINITY),
-        (None, None) => (0.0, f64::INFINITY),
+        (None, None) => {
+            let lowest = pts
+                .iter()
+                .filter(|&&(p, d)| p > 0.0 && d.is_finite())
+                .min_by(|a, b| a.1.total_cmp(&b.1));
+            (lowest.map_or(0.0, |&(p, _)| p), f64::INFINITY)
+        }
     }
 }
 
@@ -153,7 +168,7 @@ fn fit_series(
             );
         }
     }
-    let (lo, hi) = whole_window(opts, power.as_ref());
+    let (lo, hi) = whole_window(opts, power.as_ref(), fit_points);
     let window: Vec<(f64, f64)> = fit_points
         .iter()
         .copied()
@@ -346,12 +361,29 @@ fn analyze_one(dir: &Path, opts: &AnalyzeOptions, text: &mut String) -> Result<R
             .filter(|&&(s, _, _)| s >= from)
             .map(|&(_, p, d)| (p, d))
             .collect();
+        if name == "d1_thermo" && cfg.pressure_control() {
+            // Under the pressure-controlled wall the thermo rows are the levels' plateaus (many
+            // rows of one state: a bootstrap over them would count one level many times) and the
+            // transients between them; the relaxed levels are the snapshots, series d1.
+            let _ = writeln!(
+                text,
+                "d1_thermo: not fitted (pressure-controlled wall: the relaxed levels are the snapshots, series d1)"
+            );
+            fits.push(SeriesFits {
+                name,
+                points: all,
+                power: None,
+                whole: Vec::new(),
+            });
+            continue;
+        }
         fits.push(fit_series(name, all, &after, opts, text));
     }
 
     Ok(RunResult {
         dir: dir.to_owned(),
         label: run_label(dir, &cfg),
+        pressure: cfg.pressure_control(),
         rows,
         work,
         fits,
@@ -373,10 +405,13 @@ fn work_analysis(
     table: &mut Vec<Vec<String>>,
 ) -> Result<()> {
     let from = crumpled_from(&res.work);
+    // Under the pressure-controlled wall a level's thermo rows are one state many times over and
+    // the rows between levels transients: the fit uses the relaxed states, the levels' ends.
+    let relaxed = |step: u64| !res.pressure || res.rows.iter().any(|r| r.step == step);
     let after: Vec<WorkRow> = res
         .work
         .iter()
-        .filter(|w| w.step >= from)
+        .filter(|w| w.step >= from && relaxed(w.step))
         .cloned()
         .collect();
     let pts: Vec<(f64, f64)> = after.iter().map(|w| (w.r_wall, w.w)).collect();
@@ -920,4 +955,44 @@ pub fn analyze(opts: &AnalyzeOptions) -> Result<String> {
         }
     }
     Ok(text)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn opts(whole_range: Option<(f64, f64)>) -> AnalyzeOptions {
+        AnalyzeOptions {
+            run_dirs: Vec::new(),
+            figures: None,
+            probe: None,
+            voxel: None,
+            region: Region::Auto { tol: 0.03 },
+            whole_range,
+            voxel_check: false,
+            boots: 10,
+        }
+    }
+
+    /// Without a power-law window the whole-range fits start where D is lowest (D2 falls, then
+    /// rises); a given window wins.
+    #[test]
+    fn whole_window_skips_the_falling_branch() {
+        let pts = [
+            (0.0, 1.05),
+            (0.01, 0.90),
+            (0.03, 0.72),
+            (0.1, 0.59),
+            (0.3, 0.54),
+            (1.0, 0.68),
+            (3.0, 0.86),
+        ];
+        assert_eq!(whole_window(&opts(None), None, &pts), (0.3, f64::INFINITY));
+        assert_eq!(
+            whole_window(&opts(Some((0.01, 3.0))), None, &pts),
+            (0.01, 3.0)
+        );
+        let rising: Vec<(f64, f64)> = pts.iter().map(|&(p, _)| (p, 0.1 + p)).collect();
+        assert_eq!(whole_window(&opts(None), None, &rising), (0.01, f64::INFINITY));
+    }
 }
