@@ -97,8 +97,12 @@ impl Wca {
         let lim2 = (self.overlap_limit * form.sigma).powi(2);
         // Packed (bead, partner) of the first overlap found, u64::MAX if none.
         let bad = AtomicU64::new(u64::MAX);
+        // Pieces of at most four chunks: the work per bead is uneven in a crumpled ball (contacts
+        // gather in layers), and rayon's default split leaves pieces of up to an eighth of the
+        // beads to the thread that finishes last.
         f.par_iter_mut()
             .with_min_len(WCA_CHUNK)
+            .with_max_len(4 * WCA_CHUNK)
             .enumerate()
             .for_each(|(i, fi)| {
                 let xi = x[i];
