@@ -145,6 +145,30 @@ fn levels_hold_their_targets_and_the_wall_moves_in() {
     // The run ends after the last level, at its step.
     let last_step = *column(&thermo, "step").last().unwrap();
     assert_eq!(last_step, *steps.last().unwrap());
+
+    // `crumple analyze`: a level's snapshot has the level's relaxed P* (levels.csv), not the mean
+    // of the thermo rows around it, which reach into the next level; d1_thermo is not fitted.
+    let an = bin().arg("analyze").arg(&out).output().unwrap();
+    let said = String::from_utf8_lossy(&an.stdout);
+    assert!(
+        an.status.success(),
+        "{said}{}",
+        String::from_utf8_lossy(&an.stderr)
+    );
+    assert!(said.contains("d1_thermo: not fitted"), "{said}");
+    let density = table(&out.join("analysis").join("density.csv"));
+    let (d_step, d_p) = (column(&density, "step"), column(&density, "p_star"));
+    for (s, p) in steps.iter().zip(&p_star) {
+        let k = d_step
+            .iter()
+            .position(|d| d == s)
+            .expect("a density row per level");
+        assert!(
+            (d_p[k] / p - 1.0).abs() < 1e-9,
+            "step {s}: density.csv P* {} against the level's {p}",
+            d_p[k]
+        );
+    }
 }
 
 /// Every output file of a run directory that must match (checkpoints: only the last one).

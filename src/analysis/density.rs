@@ -6,7 +6,10 @@
 //!   ([`super::void`]), plus the bead volume wedged into the lattice's interstices, counted
 //!   twice by V otherwise ([`super::wedged`]).
 //! * P* = (P/Y)(R0/h) with P the mean of the thermo rows within ±`window` steps of the snapshot
-//!   (thermo rows average the pressure over their own interval).
+//!   (thermo rows average the pressure over their own interval); for the snapshot that ends a
+//!   level of the pressure-controlled wall, the level's relaxed pressure from `levels.csv` (the
+//!   mean over its last `level_average_steps`: the rows after the snapshot belong to the next
+//!   level).
 //! * `es_over_eb` = E_stretch/E_bend of the snapshot: runs held in an axisymmetric cup show
 //!   E_stretch ≫ E_bend at low D1 (docs/robustness.md); their early rows describe the cup.
 
@@ -52,7 +55,8 @@ pub struct DensityOptions {
 }
 
 /// (step, pressure) of every thermo row of a run.
-fn thermo_pressures(path: &Path) -> Result<Vec<(u64, f64)>, AnalysisError> {
+/// The (step, pressure) columns of `thermo.csv` or `levels.csv`.
+fn step_pressures(path: &Path) -> Result<Vec<(u64, f64)>, AnalysisError> {
     let bad = |msg: String| AnalysisError::Input {
         path: path.to_owned(),
         msg,
@@ -100,26 +104,34 @@ pub fn analyze_run(
     cfg: &Config,
     opts: &DensityOptions,
 ) -> Result<Vec<DensityRow>, AnalysisError> {
-    let pressures = thermo_pressures(&dir.join("thermo.csv"))?;
+    let pressures = step_pressures(&dir.join("thermo.csv"))?;
+    let levels_csv = dir.join("levels.csv");
+    let levels = if levels_csv.exists() {
+        step_pressures(&levels_csv)?
+    } else {
+        Vec::new()
+    };
     let snaps = snapshot_paths(dir)?;
     let mut rows = Vec::with_capacity(snaps.len());
     for p in &snaps {
         let saved = SavedState::read(p)?;
         let sim = Simulation::from_saved(cfg, saved, p)?;
-        rows.push(
-            density_row(&sim, &pressures, opts).map_err(|msg| AnalysisError::Input {
+        rows.push(density_row(&sim, &pressures, &levels, opts).map_err(|msg| {
+            AnalysisError::Input {
                 path: p.clone(),
                 msg,
-            })?,
-        );
+            }
+        })?);
     }
     Ok(rows)
 }
 
-/// The density row of one state.
+/// The density row of one state; `pressures` are the thermo rows' (step, pressure), `levels`
+/// the pressure-controlled wall's level ends (empty otherwise).
 pub fn density_row(
     sim: &Simulation,
     pressures: &[(u64, f64)],
+    levels: &[(u64, f64)],
     opts: &DensityOptions,
 ) -> Result<DensityRow, String> {
     let step = sim.sys.step;
@@ -131,7 +143,10 @@ pub fn density_row(
         .filter(|(s, _)| s.abs_diff(step) <= opts.window)
         .map(|&(_, p)| p)
         .collect();
-    let p = if near.is_empty() {
+    let level = levels.iter().find(|&&(s, _)| s == step).map(|&(_, p)| p);
+    let p = if let Some(p) = level {
+        p
+    } else if near.is_empty() {
         sim.sys.model.wall.last_pressure()
     } else {
         near.iter().sum::<f64>() / near.len() as f64

@@ -125,11 +125,7 @@ struct RunResult {
 /// end of the power-law window, or (without one) from the pressure where D is lowest. Every
 /// whole-range form increases with P*, and D2 falls before it rises (the void of a loose ball is
 /// a larger share of V than the bead volume gained), so the falling branch has no place in them.
-fn whole_window(
-    opts: &AnalyzeOptions,
-    power: Option<&PowerLaw>,
-    pts: &[(f64, f64)],
-) -> (f64, f64) {
+fn whole_window(opts: &AnalyzeOptions, power: Option<&PowerLaw>, pts: &[(f64, f64)]) -> (f64, f64) {
     match (opts.whole_range, power) {
         (Some(w), _) => w,
         (None, Some(f)) => (f.p_min, f64::INFINITY),
@@ -993,6 +989,9 @@ mod tests {
             (0.01, 3.0)
         );
         let rising: Vec<(f64, f64)> = pts.iter().map(|&(p, _)| (p, 0.1 + p)).collect();
-        assert_eq!(whole_window(&opts(None), None, &rising), (0.01, f64::INFINITY));
+        assert_eq!(
+            whole_window(&opts(None), None, &rising),
+            (0.01, f64::INFINITY)
+        );
     }
 }
