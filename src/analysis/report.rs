@@ -122,13 +122,21 @@ struct RunResult {
 }
 
 /// The P* window of the whole-range fits of a series `pts` (P*, D): given, or from the lower
-/// end of the power-law window, or (without one) from the pressure where D is lowest. Every
-/// whole-range form increases with P*, and D2 falls before it rises (the void of a loose ball is
-/// a larger share of V than the bead volume gained), so the falling branch has no place in them.
-fn whole_window(opts: &AnalyzeOptions, power: Option<&PowerLaw>, pts: &[(f64, f64)]) -> (f64, f64) {
+/// end of the power-law window, or (without one) everything — but for a series that falls
+/// first (D2) from the pressure where it is lowest. Every whole-range form increases with P*,
+/// and D2 falls before it rises (the void of a loose ball is a larger share of V than the bead
+/// volume gained), so its falling branch has no place in them. (D1 has no such branch; its P*
+/// may fall for a while when a cup gives way, which is no reason to drop points.)
+fn whole_window(
+    opts: &AnalyzeOptions,
+    power: Option<&PowerLaw>,
+    pts: &[(f64, f64)],
+    falls_first: bool,
+) -> (f64, f64) {
     match (opts.whole_range, power) {
         (Some(w), _) => w,
         (None, Some(f)) => (f.p_min, f64::INFINITY),
+        (None, None) if !falls_first => (0.0, f64::INFINITY),
         (None, None) => {
             let lowest = pts
                 .iter()
@@ -164,7 +172,7 @@ fn fit_series(
             );
         }
     }
-    let (lo, hi) = whole_window(opts, power.as_ref(), fit_points);
+    let (lo, hi) = whole_window(opts, power.as_ref(), fit_points, name == "d2");
     let window: Vec<(f64, f64)> = fit_points
         .iter()
         .copied()
@@ -970,8 +978,8 @@ mod tests {
         }
     }
 
-    /// Without a power-law window the whole-range fits start where D is lowest (D2 falls, then
-    /// rises); a given window wins.
+    /// Without a power-law window the whole-range fits of D2 start where it is lowest (it falls,
+    /// then rises), those of D1 take every point; a given window wins.
     #[test]
     fn whole_window_skips_the_falling_branch() {
         let pts = [
@@ -983,15 +991,22 @@ mod tests {
             (1.0, 0.68),
             (3.0, 0.86),
         ];
-        assert_eq!(whole_window(&opts(None), None, &pts), (0.3, f64::INFINITY));
         assert_eq!(
-            whole_window(&opts(Some((0.01, 3.0))), None, &pts),
+            whole_window(&opts(None), None, &pts, true),
+            (0.3, f64::INFINITY)
+        );
+        assert_eq!(
+            whole_window(&opts(Some((0.01, 3.0))), None, &pts, true),
             (0.01, 3.0)
         );
         let rising: Vec<(f64, f64)> = pts.iter().map(|&(p, _)| (p, 0.1 + p)).collect();
         assert_eq!(
-            whole_window(&opts(None), None, &rising),
+            whole_window(&opts(None), None, &rising, true),
             (0.01, f64::INFINITY)
+        );
+        assert_eq!(
+            whole_window(&opts(None), None, &pts, false),
+            (0.0, f64::INFINITY)
         );
     }
 }
