@@ -411,7 +411,8 @@ fn work_analysis(
     let from = crumpled_from(&res.work);
     // Under the pressure-controlled wall a level's thermo rows are one state many times over and
     // the rows between levels transients: the fit uses the relaxed states, the levels' ends.
-    let relaxed = |step: u64| !res.pressure || res.rows.iter().any(|r| r.step == step);
+    let level_ends: std::collections::HashSet<u64> = res.rows.iter().map(|r| r.step).collect();
+    let relaxed = |step: u64| !res.pressure || level_ends.contains(&step);
     let after: Vec<WorkRow> = res
         .work
         .iter()
