@@ -26,7 +26,10 @@
 //!    every bead b (marked bead by bead, touching only the voxels near each bead).
 //! 3. Reachable probe centres: 6-connected flood fill over free voxels, seeded at the free voxels
 //!    of the outer shell R − r_p − √3·voxel < |c| ≤ R − r_p (and, in the box, at the free voxels
-//!    outside I), as connected components of the free runs along x (see `run_fill`).
+//!    outside I), as connected components of the free runs along x (see `run_fill`). Two free
+//!    neighbours are joined only if the segment between them is free too (`cut_edges`): every
+//!    path of the fill is then a path of the continuous probe, and halving the voxel can only add
+//!    reached centres, never remove them.
 //! 4. A voxel is *void* if its centre is within r_p + [`DILATION_SLACK`]·voxel (a first-order
 //!    discretisation correction, 1/4 voxel, see there) of a reached voxel centre and |c| ≤ R. This
 //!    is evaluated with an exact, separable squared Euclidean distance transform in voxel units,
@@ -536,6 +539,8 @@ fn compute(
             }
         });
     drop(bins);
+    let cut = cut_edges(x, &touches, rb, v, region.boxed, &state);
+    let cut_count = cut.len();
     let t_mark = clock.elapsed().as_secs_f64();
 
     // --- Step 3: flood fill, seeded with the outer shell and the free voxels outside I. ---
@@ -592,7 +597,8 @@ fn compute(
         .collect();
     let free_in_box: u64 = seeded.iter().map(|s| s.1).sum();
     let mut reached_in_box: u64 = seeded.iter().map(|s| s.0).sum();
-    reached_in_box += run_fill(&mut state, nx, ny);
+    reached_in_box += run_fill(&mut state, nx, ny, &cut);
+    drop(cut);
     let t_fill = clock.elapsed().as_secs_f64() - t_mark;
 
     // --- Step 4: saturated squared distance transform of the reached set, counting in C. ---
@@ -715,7 +721,7 @@ fn compute(
         s
     });
     tracing::debug!(
-        "void: box {:?} of {n}³, phases (s): mark {:.3}, fill {:.3}, transform {:.3}, columns {:.3}",
+        "void: box {:?} of {n}³, {cut_count} cut edges, phases (s): mark {:.3}, fill {:.3}, transform {:.3}, columns {:.3}",
         region.dims,
         t_mark,
         t_fill,
@@ -738,8 +744,79 @@ fn compute(
     ))
 }
 
+/// Grid edges between two free probe centres whose segment a bead cuts, as sorted keys
+/// `3·index + axis` (the edge from voxel `index` to its neighbour at +1 along `axis`, 0 = x).
+///
+/// Both ends of such an edge lie outside every ball of radius `rb`, but the segment between them
+/// passes through one: the segment is at distance < rb from a bead centre whose coordinate along
+/// the edge lies strictly between the ends. The sagitta of a chord of length `v` is only
+/// v²/(8·rb) (0.004 at the default voxel), so these edges are rare (a thin annulus of each
+/// ball), but a neck of the probe-centre space that is closed in space yet lets two free voxel
+/// centres face each other across it would otherwise join a pocket to the wall. With the cut
+/// edges left out of the flood fill every path of the fill is a path of the continuous probe
+/// (the probe-centre space inside the wall is the ball minus balls, and the wall's ball is
+/// convex), so the reached set can only grow as the voxel is halved (the finer grid holds the
+/// coarse centres and the midpoints of the coarse edges).
+fn cut_edges(
+    x: &[Vec3],
+    touches: &(impl Fn(&Vec3) -> bool + Sync),
+    rb: f64,
+    v: f64,
+    boxed: [Span; 3],
+    state: &[u8],
+) -> Vec<u64> {
+    let dims = boxed.map(Span::len);
+    let stride = [1, dims[0], dims[0] * dims[1]];
+    let index = |off: [i64; 3]| -> usize {
+        (0..3)
+            .map(|a| (off[a] - boxed[a].lo) as usize * stride[a])
+            .sum()
+    };
+    let rb2 = rb * rb;
+    let mut cut: Vec<u64> = x
+        .par_iter()
+        .filter(|p| touches(p))
+        .flat_map_iter(|p| {
+            let mut out = Vec::new();
+            for a in 0..3 {
+                let (b, c) = ((a + 1) % 3, (a + 2) % 3);
+                let i0 = (p[a] / v).floor() as i64;
+                let (e0, e1) = (i0 as f64 * v - p[a], (i0 + 1) as f64 * v - p[a]);
+                if !(e0 < 0.0 && e1 > 0.0 && boxed[a].contains(i0) && boxed[a].contains(i0 + 1)) {
+                    continue;
+                }
+                let (jlo, jhi) = offset_range(p[b], rb, v, boxed[b]);
+                let (klo, khi) = offset_range(p[c], rb, v, boxed[c]);
+                for j in jlo..=jhi {
+                    let db = j as f64 * v - p[b];
+                    for k in klo..=khi {
+                        let dc = k as f64 * v - p[c];
+                        let q = db * db + dc * dc;
+                        if q < rb2 && e0 * e0 + q >= rb2 && e1 * e1 + q >= rb2 {
+                            let mut off = [0i64; 3];
+                            (off[a], off[b], off[c]) = (i0, j, k);
+                            out.push(3 * index(off) as u64 + a as u64);
+                        }
+                    }
+                }
+            }
+            out
+        })
+        .collect();
+    // Only edges between two free voxels matter to the fill (a bead may cut an edge whose end
+    // another bead blocks).
+    cut.retain(|&e| {
+        let (i, a) = ((e / 3) as usize, (e % 3) as usize);
+        state[i] != BLOCKED && state[i + stride[a]] != BLOCKED
+    });
+    cut.par_sort_unstable();
+    cut.dedup();
+    cut
+}
+
 /// Flood fill by runs: every FREE voxel 6-connected through FREE voxels to a REACHED one becomes
-/// REACHED; returns how many did. The grid is rows of `nx` voxels (x fastest), `ny` rows a slab.
+/// REACHED, except across the edges of `cut` (sorted keys `3·index + axis`, see [`cut_edges`]);
+/// returns how many did. The grid is rows of `nx` voxels (x fastest), `ny` rows a slab.
 ///
 /// A voxel fill touches every voxel several times, branch by branch (≈ 3 ns a voxel, the largest
 /// phase of a loose sheet's void). Here the unit is the *run*, a maximal stretch of a row that is
@@ -749,17 +826,38 @@ fn compute(
 /// are ~1 per 10³ voxels for a loose sheet); (3) the runs of components holding a REACHED voxel
 /// are filled (parallel). The reached set is the connected components' and so the same whatever
 /// the method and the thread count.
-fn run_fill(state: &mut [u8], nx: usize, ny: usize) -> u64 {
+fn run_fill(state: &mut [u8], nx: usize, ny: usize, cut: &[u64]) -> u64 {
     let nxy = nx * ny;
-    // (1) Runs, half-open [lo, hi) within their row; per slab, the run count of each row.
+    // The cut edges leaving the voxels [start, end) of the grid.
+    let cut_in = |start: usize, end: usize| -> &[u64] {
+        let lo = cut.partition_point(|&e| e < 3 * start as u64);
+        let hi = cut.partition_point(|&e| e < 3 * end as u64);
+        &cut[lo..hi]
+    };
+    // (1) Runs, half-open [lo, hi) within their row, split where a cut x edge joins two voxels;
+    // per slab, the run count of each row.
     type SlabRuns = (Vec<[u32; 2]>, Vec<bool>, Vec<u32>);
     let slabs: Vec<SlabRuns> = state
         .par_chunks(nxy)
-        .map(|slab| {
+        .enumerate()
+        .map(|(k, slab)| {
             let (mut runs, mut seeded, mut per_row) =
                 (Vec::new(), Vec::new(), Vec::with_capacity(ny));
-            for row in slab.chunks(nx) {
+            let mut slab_cut = cut_in(k * nxy, (k + 1) * nxy);
+            let mut splits = Vec::new();
+            for (jr, row) in slab.chunks(nx).enumerate() {
+                let base = k * nxy + jr * nx;
+                let here = slab_cut.partition_point(|&e| e < 3 * (base + nx) as u64);
+                splits.clear();
+                splits.extend(
+                    slab_cut[..here]
+                        .iter()
+                        .filter(|&&e| e % 3 == 0)
+                        .map(|&e| (e / 3) as usize - base + 1),
+                );
+                slab_cut = &slab_cut[here..];
                 let (mut i, before) = (0, runs.len());
+                let mut next_split = splits.iter().copied().peekable();
                 while i < nx {
                     while i < nx && row[i] == BLOCKED {
                         i += 1;
@@ -767,7 +865,11 @@ fn run_fill(state: &mut [u8], nx: usize, ny: usize) -> u64 {
                     if i == nx {
                         break;
                     }
-                    let end = memchr::memchr(BLOCKED, &row[i..]).map_or(nx, |e| i + e);
+                    let mut end = memchr::memchr(BLOCKED, &row[i..]).map_or(nx, |e| i + e);
+                    while next_split.next_if(|&s| s <= i).is_some() {}
+                    if let Some(s) = next_split.next_if(|&s| s < end) {
+                        end = s;
+                    }
                     seeded.push(memchr::memchr(REACHED, &row[i..end]).is_some());
                     runs.push([i as u32, end as u32]);
                     i = end;
@@ -803,20 +905,41 @@ fn run_fill(state: &mut [u8], nx: usize, ny: usize) -> u64 {
         }
         a
     }
+    let mut rest = cut;
+    let mut row_cut: [Vec<u32>; 2] = [Vec::new(), Vec::new()];
     for row in 0..rows {
         let (s, e) = (row_start[row], row_start[row + 1]);
+        // This row's cut y and z edges (x positions, ascending).
+        let here = rest.partition_point(|&c| c < 3 * ((row + 1) * nx) as u64);
+        for (axis, list) in row_cut.iter_mut().enumerate() {
+            list.clear();
+            list.extend(
+                rest[..here]
+                    .iter()
+                    .filter(|&&c| c % 3 == axis as u64 + 1)
+                    .map(|&c| ((c / 3) as usize - row * nx) as u32),
+            );
+        }
+        rest = &rest[here..];
         // The rows y + 1 (same slab) and z + 1 (next slab).
-        for next in [
+        for (axis, next) in [
             (row % ny + 1 < ny).then_some(row + 1),
             (row + ny < rows).then_some(row + ny),
         ]
         .into_iter()
-        .flatten()
+        .enumerate()
         {
+            let Some(next) = next else { continue };
+            let cuts = &row_cut[axis];
             let (mut i, mut j, f) = (s, row_start[next], row_start[next + 1]);
             while i < e && j < f {
                 let (a, b) = (runs[i], runs[j]);
-                if a[0] < b[1] && b[0] < a[1] {
+                let (lo, hi) = (a[0].max(b[0]), a[1].min(b[1]));
+                // Joined unless every edge of the overlap is cut.
+                if lo < hi
+                    && (cuts.is_empty()
+                        || cuts.iter().filter(|&&x| lo <= x && x < hi).count() < (hi - lo) as usize)
+                {
                     let (ra, rb) = (find(&mut parent, i as u32), find(&mut parent, j as u32));
                     if ra != rb {
                         parent[ra.max(rb) as usize] = ra.min(rb);
@@ -1205,7 +1328,8 @@ mod tests {
     }
 
     /// The run fill reaches exactly the voxels a breadth-first fill over 6-neighbours reaches,
-    /// on random grids from sparse to dense obstacles, with seeds anywhere (faces included).
+    /// on random grids from sparse to dense obstacles, with seeds anywhere (faces included) and
+    /// with none, some or many cut edges.
     #[test]
     fn run_fill_matches_breadth_first_fill() {
         let mut rng = SplitMix(7);
@@ -1221,38 +1345,46 @@ mod tests {
                     grid[i] = REACHED;
                 }
             }
+            // Cut edges between free voxels: none in the first cases, then up to a third.
+            let stride = [1, nx, nx * ny];
+            let ends = [nx, ny, nz];
+            let cut_share = [0.0, 0.1, 0.33][case % 3];
+            let mut cut = Vec::new();
+            for i in 0..grid.len() {
+                let at = [i % nx, i / nx % ny, i / (nx * ny)];
+                for a in 0..3 {
+                    if at[a] + 1 < ends[a]
+                        && grid[i] != BLOCKED
+                        && grid[i + stride[a]] != BLOCKED
+                        && rng.next() < cut_share
+                    {
+                        cut.push(3 * i as u64 + a as u64);
+                    }
+                }
+            }
+            let is_cut = |i: usize, a: usize| cut.binary_search(&(3 * i as u64 + a as u64)).is_ok();
             let mut reference = grid.clone();
             let mut queue: Vec<usize> = (0..grid.len()).filter(|&i| grid[i] == REACHED).collect();
             let mut added = 0u64;
             while let Some(i) = queue.pop() {
-                let (x, y, z) = (i % nx, i / nx % ny, i / (nx * ny));
-                let mut visit = |j: usize| {
-                    if reference[j] == FREE {
-                        reference[j] = REACHED;
-                        added += 1;
-                        queue.push(j);
+                let at = [i % nx, i / nx % ny, i / (nx * ny)];
+                for a in 0..3 {
+                    let mut visit = |j: usize| {
+                        if reference[j] == FREE {
+                            reference[j] = REACHED;
+                            added += 1;
+                            queue.push(j);
+                        }
+                    };
+                    if at[a] > 0 && !is_cut(i - stride[a], a) {
+                        visit(i - stride[a]);
                     }
-                };
-                if x > 0 {
-                    visit(i - 1)
-                }
-                if x + 1 < nx {
-                    visit(i + 1)
-                }
-                if y > 0 {
-                    visit(i - nx)
-                }
-                if y + 1 < ny {
-                    visit(i + nx)
-                }
-                if z > 0 {
-                    visit(i - nx * ny)
-                }
-                if z + 1 < nz {
-                    visit(i + nx * ny)
+                    if at[a] + 1 < ends[a] && !is_cut(i, a) {
+                        visit(i + stride[a]);
+                    }
                 }
             }
-            let count = run_fill(&mut grid, nx, ny);
+            let count = run_fill(&mut grid, nx, ny, &cut);
             assert_eq!(count, added, "case {case}");
             assert!(grid == reference, "case {case}");
             some_reached |= added > 0;
@@ -1588,6 +1720,107 @@ mod tests {
         assert!(small.cells.contains(&CELL_BEAD));
         assert_eq!(small.cells[0], CELL_OUTSIDE);
         assert_eq!(small.origin, -((small.width / 2) as f64) * small.voxel);
+    }
+
+    /// `cut_edges` finds exactly the edges between free voxels whose segment passes within the
+    /// dilated radius of a bead (closest point of the segment, brute force over all beads).
+    #[test]
+    fn cut_edges_match_brute_force() {
+        let mut rng = SplitMix(11);
+        // A coarse voxel (deep sagittae, many cut edges); beads overlapping the box's faces.
+        let (v, rb) = (0.7, 1.45);
+        let boxed = [
+            Span { lo: -14, hi: 12 },
+            Span { lo: -11, hi: 13 },
+            Span { lo: -12, hi: 11 },
+        ];
+        let dims = boxed.map(Span::len);
+        let beads: Vec<Vec3> = (0..40).map(|_| rng.in_ball(9.0)).collect();
+        let centre = |i: usize| {
+            let at = [i % dims[0], i / dims[0] % dims[1], i / (dims[0] * dims[1])];
+            Vec3::new(
+                (boxed[0].lo + at[0] as i64) as f64 * v,
+                (boxed[1].lo + at[1] as i64) as f64 * v,
+                (boxed[2].lo + at[2] as i64) as f64 * v,
+            )
+        };
+        let n = dims.iter().product::<usize>();
+        let state: Vec<u8> = (0..n)
+            .map(|i| {
+                let c = centre(i);
+                if beads.iter().any(|&p| (c - p).length_squared() < rb * rb) {
+                    BLOCKED
+                } else {
+                    FREE
+                }
+            })
+            .collect();
+        let cut = cut_edges(&beads, &|_: &Vec3| true, rb, v, boxed, &state);
+        let stride = [1, dims[0], dims[0] * dims[1]];
+        let mut expected = Vec::new();
+        for i in 0..n {
+            let at = [i % dims[0], i / dims[0] % dims[1], i / (dims[0] * dims[1])];
+            for a in 0..3 {
+                if at[a] + 1 == dims[a] || state[i] == BLOCKED || state[i + stride[a]] == BLOCKED {
+                    continue;
+                }
+                let (c, e) = (centre(i), centre(i + stride[a]) - centre(i));
+                let hit = beads.iter().any(|&p| {
+                    let t = ((p - c).dot(e) / e.length_squared()).clamp(0.0, 1.0);
+                    (c + e * t - p).length_squared() < rb * rb
+                });
+                if hit {
+                    expected.push(3 * i as u64 + a as u64);
+                }
+            }
+        }
+        assert!(
+            expected.len() > 20,
+            "too few cut edges to test: {}",
+            expected.len()
+        );
+        assert_eq!(cut, expected);
+    }
+
+    /// A pocket closed by a ring of beads whose opening is just too narrow for the probe centre:
+    /// the two voxel centres on the ring's axis either side of its plane are free, but the
+    /// segment between them is not. The probe must not get in; with an opening just wide enough
+    /// it must.
+    #[test]
+    fn a_closed_neck_stays_closed() {
+        let opts = VoidOptions::for_thickness(H);
+        let (v, rho) = (opts.voxel, opts.probe_radius + opts.bead_radius);
+        // A closed shell of radius 6 with a polar cap of chord radius 3 removed, and a plate in
+        // the plane of the cap's rim (halfway between two voxel planes) that seals it but for a
+        // central hole of radius `a` lined by a ring of beads.
+        let zr = ((5.25 / v - 0.5).round() + 0.5) * v;
+        let pocket = |a: f64| {
+            let mut x = shell_with_hole(3.0);
+            let mut r = a;
+            while r < 3.6 {
+                let count = (2.0 * PI * r / 0.6).ceil() as usize;
+                x.extend((0..count).map(|k| {
+                    let phi = 2.0 * PI * k as f64 / count as f64;
+                    Vec3::new(r * phi.cos(), r * phi.sin(), zr)
+                }));
+                r += 0.6;
+            }
+            x
+        };
+        let rw = 9.0;
+        let closed = void_volume(&shell_with_hole(0.0), rw, &opts).unwrap();
+        let narrow_a = (rho * rho - v * v / 8.0).sqrt();
+        // The axis voxels at zr ± v/2 are free probe centres (distance² a² + v²/4 > ρ²).
+        assert!(narrow_a * narrow_a + v * v / 4.0 > rho * rho);
+        let narrow = void_volume(&pocket(narrow_a), rw, &opts).unwrap();
+        let wide = void_volume(&pocket(rho + 0.01), rw, &opts).unwrap();
+        let inner = 4.0 * PI / 3.0 * (6.0 - H / 2.0).powi(3);
+        println!(
+            "closed {:.2}, narrow neck {:.2}, wide neck {:.2}, inner {inner:.2}",
+            closed.void_volume, narrow.void_volume, wide.void_volume
+        );
+        assert!((narrow.void_volume - closed.void_volume).abs() < 0.02 * inner);
+        assert!(wide.void_volume - closed.void_volume > 0.8 * inner);
     }
 
     #[test]
