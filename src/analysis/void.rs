@@ -25,8 +25,9 @@
 //! 2. A voxel centre c is a *free probe centre* if |c| ≤ R − r_p and |c − x_b| ≥ r_p + h/2 for
 //!    every bead b (marked bead by bead, touching only the voxels near each bead).
 //! 3. Reachable probe centres: 6-connected flood fill over free voxels, seeded at the free voxels
-//!    of the outer shell R − r_p − √3·voxel < |c| ≤ R − r_p (and, in the box, at the free voxels
-//!    outside I), as connected components of the free runs along x (see `run_fill`). Two free
+//!    of the outer shell R − r_p − √3·voxel < |c| ≤ R − r_p whose radial segment out to
+//!    |c| = R − r_p no bead cuts (`false_seeds`; and, in the box, at the free voxels outside I),
+//!    as connected components of the free runs along x (see `run_fill`). Two free
 //!    neighbours are joined only if the segment between them is free too (`cut_edges`): every
 //!    path of the fill is then a path of the continuous probe, and halving the voxel can only add
 //!    reached centres, never remove them.
@@ -239,6 +240,8 @@ impl Cell for u32 {
 const BLOCKED: u8 = 0;
 const FREE: u8 = 1;
 const REACHED: u8 = 2;
+/// A free voxel of the seed shell whose way out to the wall a bead cuts (during seeding only).
+const NOSEED: u8 = 3;
 
 fn check_pos(name: &'static str, value: f64) -> Result<(), VoidError> {
     if value.is_finite() && value > 0.0 {
@@ -541,6 +544,17 @@ fn compute(
     drop(bins);
     let cut = cut_edges(x, &touches, rb, v, region.boxed, &state);
     let cut_count = cut.len();
+    let shell = Shell {
+        probe2,
+        seed2,
+        r_probe,
+    };
+    let false_seeds = false_seeds(x, &touches, rb, v, region.boxed, &shell);
+    for &i in &false_seeds {
+        if state[i] == FREE {
+            state[i] = NOSEED;
+        }
+    }
     let t_mark = clock.elapsed().as_secs_f64();
 
     // --- Step 3: flood fill, seeded with the outer shell and the free voxels outside I. ---
@@ -563,8 +577,9 @@ fn compute(
                 } else {
                     (1, 0)
                 };
-                free += row.iter().filter(|&&s| s == FREE).count() as u64;
-                // The seeds: free voxels of [lo, hi] (offsets), the row outside the kept range.
+                free += row.iter().filter(|&&s| s == FREE || s == NOSEED).count() as u64;
+                // The seeds: free voxels of [lo, hi] (offsets), the row outside the kept range,
+                // but for the false seeds (NOSEED), free voxels again once the row is seeded.
                 let mut seed_segment = |lo: i64, hi: i64| {
                     let mut ib = (lo - bxs.lo) as usize;
                     let end = (hi - bxs.lo) as usize;
@@ -590,6 +605,9 @@ fn compute(
                     if keep_hi < bxs.hi {
                         seed_segment(keep_hi + 1, bxs.hi);
                     }
+                }
+                for s in row.iter_mut().filter(|s| **s == NOSEED) {
+                    *s = FREE;
                 }
             }
             (count, free)
@@ -721,8 +739,9 @@ fn compute(
         s
     });
     tracing::debug!(
-        "void: box {:?} of {n}³, {cut_count} cut edges, phases (s): mark {:.3}, fill {:.3}, transform {:.3}, columns {:.3}",
+        "void: box {:?} of {n}³, {cut_count} cut edges, {} false seeds, phases (s): mark {:.3}, fill {:.3}, transform {:.3}, columns {:.3}",
         region.dims,
+        false_seeds.len(),
         t_mark,
         t_fill,
         t_edt,
@@ -742,6 +761,82 @@ fn compute(
         },
         slice,
     ))
+}
+
+/// The seed shell: voxel centres c with `seed2` < |c|²/voxel² ≤ `probe2`, `r_probe` = R − r_p.
+struct Shell {
+    probe2: f64,
+    seed2: f64,
+    r_probe: f64,
+}
+
+/// Box indices of the free-or-not voxels of the seed shell whose radial segment out to the
+/// sphere |c| = R − r_p (where the probe touches the wall) passes within `rb` of a bead: they lie
+/// within √3·voxel of that sphere but are not joined to it there, so they are no seeds (they may
+/// still be reached through the fill). Sorted, without repeats.
+///
+/// Without this test a pocket of probe space within √3·voxel of the wall's probe sphere, shut off
+/// from it by the sheet pressed against the wall, was seeded at one voxel and not at its half
+/// (R0 = 130, D1 = 0.3: reached probe centres −44% on halving the voxel). Outside the box I of
+/// [`compute`] no bead comes within `rb` of such a segment (I reaches two voxels beyond `rb` and
+/// the segment is shorter than √3 voxels), so only beads near the wall need looking at.
+fn false_seeds(
+    x: &[Vec3],
+    touches: &(impl Fn(&Vec3) -> bool + Sync),
+    rb: f64,
+    v: f64,
+    boxed: [Span; 3],
+    shell: &Shell,
+) -> Vec<usize> {
+    let dims = boxed.map(Span::len);
+    let reach = rb + 3f64.sqrt() * v;
+    let inner = shell.seed2.max(0.0).sqrt() * v - rb;
+    let rb2 = rb * rb;
+    let mut out: Vec<usize> = x
+        .par_iter()
+        .filter(|p| touches(p) && p.length() > inner)
+        .flat_map_iter(|&p| {
+            let mut found = Vec::new();
+            let (ilo, ihi) = offset_range(p.x, reach, v, boxed[0]);
+            let (jlo, jhi) = offset_range(p.y, reach, v, boxed[1]);
+            let (klo, khi) = offset_range(p.z, reach, v, boxed[2]);
+            for j in jlo..=jhi {
+                for i in ilo..=ihi {
+                    let q = i * i + j * j;
+                    let (hs, he) = (half_height(q, shell.seed2), half_height(q, shell.probe2));
+                    if he < 0 {
+                        continue;
+                    }
+                    // The shell's offsets in this column: hs < |k| ≤ he.
+                    for k in klo.max(-he)..=khi.min(he) {
+                        if k.abs() <= hs {
+                            continue;
+                        }
+                        let c = Vec3::new(i as f64, j as f64, k as f64) * v;
+                        let out_to = c * (shell.r_probe / c.length()) - c;
+                        let len2 = out_to.length_squared();
+                        let t = if len2 > 0.0 {
+                            ((p - c).dot(out_to) / len2).clamp(0.0, 1.0)
+                        } else {
+                            0.0
+                        };
+                        if (c + out_to * t - p).length_squared() < rb2 {
+                            found.push(
+                                (((k - boxed[2].lo) as usize * dims[1])
+                                    + (j - boxed[1].lo) as usize)
+                                    * dims[0]
+                                    + (i - boxed[0].lo) as usize,
+                            );
+                        }
+                    }
+                }
+            }
+            found
+        })
+        .collect();
+    out.par_sort_unstable();
+    out.dedup();
+    out
 }
 
 /// Grid edges between two free probe centres whose segment a bead cuts, as sorted keys
@@ -1821,6 +1916,48 @@ mod tests {
         );
         assert!((narrow.void_volume - closed.void_volume).abs() < 0.02 * inner);
         assert!(wide.void_volume - closed.void_volume > 0.8 * inner);
+    }
+
+    /// A pocket just under the wall: a shell of radius 3 pressed against the wall (R = 9) with its
+    /// top closed by a ring of beads touching the wall. The pocket's top reaches into the seed
+    /// shell (within √3 voxels of the probe sphere R − r_p), but the ring shuts it off from that
+    /// sphere: the probe must not get in, as when a bead plugs the top; without the ring it must.
+    #[test]
+    fn a_pocket_under_the_wall_is_no_seed() {
+        let opts = VoidOptions::for_thickness(H);
+        let rho = opts.probe_radius + opts.bead_radius;
+        let rw = 9.0;
+        let (ring_r, ring_z): (f64, f64) = (1.2, rw - H / 2.0);
+        let zc = ring_z - (9.0 - ring_r * ring_r).sqrt();
+        let cup: Vec<Vec3> = fibonacci_shell(3.0, 0.6)
+            .into_iter()
+            .filter(|p| !(p.z > 0.0 && (p.x * p.x + p.y * p.y).sqrt() < 1.5))
+            .map(|p| p + Vec3::new(0.0, 0.0, zc))
+            .collect();
+        let ring: Vec<Vec3> = (0..14)
+            .map(|k| {
+                let phi = 2.0 * PI * k as f64 / 14.0;
+                Vec3::new(ring_r * phi.cos(), ring_r * phi.sin(), ring_z)
+            })
+            .collect();
+        // The pocket's top on the axis lies inside the seed shell; the probe sphere's pole is
+        // blocked by the ring.
+        let top = ring_z - (rho * rho - ring_r * ring_r).sqrt();
+        let r_probe = rw - opts.probe_radius;
+        assert!(top > r_probe - 3f64.sqrt() * opts.voxel && top < r_probe);
+        assert!(ring_r * ring_r + (ring_z - r_probe).powi(2) < rho * rho);
+        let closed: Vec<Vec3> = cup.iter().chain(&ring).copied().collect();
+        let plugged: Vec<Vec3> = closed
+            .iter()
+            .copied()
+            .chain([Vec3::new(0.0, 0.0, 7.9)])
+            .collect();
+        let [open, closed, plugged] =
+            [&cup, &closed, &plugged].map(|x| void_volume(x, rw, &opts).unwrap().void_volume);
+        let pocket = 4.0 * PI / 3.0 * (3.0 - H / 2.0).powi(3);
+        println!("open {open:.2}, ring {closed:.2}, plugged {plugged:.2}, pocket {pocket:.2}");
+        assert!((closed - plugged).abs() < 0.05 * pocket);
+        assert!(open - closed > 0.8 * pocket);
     }
 
     #[test]
