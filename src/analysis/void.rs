@@ -542,20 +542,25 @@ fn compute(
             }
         });
     drop(bins);
+    let t_beads = clock.elapsed().as_secs_f64();
     let cut = cut_edges(x, &touches, rb, v, region.boxed, &state);
     let cut_count = cut.len();
+    let t_cut = clock.elapsed().as_secs_f64();
     let shell = Shell {
         probe2,
         seed2,
         r_probe,
     };
-    let false_seeds = false_seeds(x, &touches, rb, v, region.boxed, &shell);
+    let false_seeds = false_seeds(x, &touches, rb, v, region.boxed, &shell, &state);
     for &i in &false_seeds {
-        if state[i] == FREE {
-            state[i] = NOSEED;
-        }
+        state[i] = NOSEED;
     }
     let t_mark = clock.elapsed().as_secs_f64();
+    tracing::debug!(
+        "void mark: beads {t_beads:.3}, cut edges {:.3}, false seeds {:.3}",
+        t_cut - t_beads,
+        t_mark - t_cut
+    );
 
     // --- Step 3: flood fill, seeded with the outer shell and the free voxels outside I. ---
     let [ixs, iys, izs] = inner;
@@ -616,6 +621,10 @@ fn compute(
     let free_in_box: u64 = seeded.iter().map(|s| s.1).sum();
     let mut reached_in_box: u64 = seeded.iter().map(|s| s.0).sum();
     reached_in_box += run_fill(&mut state, nx, ny, &cut);
+    let t_run = clock.elapsed().as_secs_f64();
+    tracing::debug!("void fill: runs {:.3}", t_run - t_mark);
+    let (necks, neck_voxels) = open_necks(&mut state, &region, x, &touches, rb, v, r_probe, &cut);
+    reached_in_box += neck_voxels;
     drop(cut);
     let t_fill = clock.elapsed().as_secs_f64() - t_mark;
 
@@ -739,7 +748,7 @@ fn compute(
         s
     });
     tracing::debug!(
-        "void: box {:?} of {n}³, {cut_count} cut edges, {} false seeds, phases (s): mark {:.3}, fill {:.3}, transform {:.3}, columns {:.3}",
+        "void: box {:?} of {n}³, {cut_count} cut edges, {} false seeds, {necks} necks opened ({neck_voxels} voxels), phases (s): mark {:.3}, fill {:.3}, transform {:.3}, columns {:.3}",
         region.dims,
         false_seeds.len(),
         t_mark,
@@ -770,7 +779,7 @@ struct Shell {
     r_probe: f64,
 }
 
-/// Box indices of the free-or-not voxels of the seed shell whose radial segment out to the
+/// Box indices of the free voxels of the seed shell whose radial segment out to the
 /// sphere |c| = R − r_p (where the probe touches the wall) passes within `rb` of a bead: they lie
 /// within √3·voxel of that sphere but are not joined to it there, so they are no seeds (they may
 /// still be reached through the fill). Sorted, without repeats.
@@ -787,11 +796,12 @@ fn false_seeds(
     v: f64,
     boxed: [Span; 3],
     shell: &Shell,
+    state: &[u8],
 ) -> Vec<usize> {
     let dims = boxed.map(Span::len);
     let reach = rb + 3f64.sqrt() * v;
     let inner = shell.seed2.max(0.0).sqrt() * v - rb;
-    let rb2 = rb * rb;
+    let (rb2, reach2) = (rb * rb, reach * reach);
     let mut out: Vec<usize> = x
         .par_iter()
         .filter(|p| touches(p) && p.length() > inner)
@@ -803,16 +813,23 @@ fn false_seeds(
             for j in jlo..=jhi {
                 for i in ilo..=ihi {
                     let q = i * i + j * j;
-                    let (hs, he) = (half_height(q, shell.seed2), half_height(q, shell.probe2));
-                    if he < 0 {
+                    if q as f64 > shell.probe2 {
                         continue;
                     }
-                    // The shell's offsets in this column: hs < |k| ≤ he.
-                    for k in klo.max(-he)..=khi.min(he) {
-                        if k.abs() <= hs {
+                    let row = ((j - boxed[1].lo) as usize) * dims[0] + (i - boxed[0].lo) as usize;
+                    for k in klo..=khi {
+                        let r2 = (q + k * k) as f64;
+                        if r2 <= shell.seed2 || r2 > shell.probe2 {
+                            continue;
+                        }
+                        let index = (k - boxed[2].lo) as usize * dims[0] * dims[1] + row;
+                        if state[index] != FREE {
                             continue;
                         }
                         let c = Vec3::new(i as f64, j as f64, k as f64) * v;
+                        if (c - p).length_squared() >= reach2 {
+                            continue;
+                        }
                         let out_to = c * (shell.r_probe / c.length()) - c;
                         let len2 = out_to.length_squared();
                         let t = if len2 > 0.0 {
@@ -821,12 +838,7 @@ fn false_seeds(
                             0.0
                         };
                         if (c + out_to * t - p).length_squared() < rb2 {
-                            found.push(
-                                (((k - boxed[2].lo) as usize * dims[1])
-                                    + (j - boxed[1].lo) as usize)
-                                    * dims[0]
-                                    + (i - boxed[0].lo) as usize,
-                            );
+                            found.push(index);
                         }
                     }
                 }
@@ -837,6 +849,218 @@ fn false_seeds(
     out.par_sort_unstable();
     out.dedup();
     out
+}
+
+/// Fine cells per voxel edge in the local test of [`open_necks`].
+const NECK_REFINE: usize = 4;
+
+/// Joins to the reached set the unreached free components that a neck narrower than the voxel
+/// joins to it in space; returns (necks opened, voxels added).
+///
+/// The 6-connected fill passes a neck of the probe-centre space only if voxel centres lie in it,
+/// so a pocket joined to the wall through a waist thinner than about a voxel was reached at one
+/// voxel and not at another (R0 = 130, D1 = 0.1: reached probe centres +3.7% on halving the
+/// voxel). Such a pocket has free voxels within two voxels (Chebyshev) of reached ones. Each of
+/// them, in index order, is tested against its nearest reached voxel on a local grid
+/// `NECK_REFINE` times finer (the box of the two centres widened by one voxel; free points and
+/// uncut segments tested exactly against the beads and the wall); if the two are joined there,
+/// the voxel's component is filled through uncut edges and the free voxels near what was added
+/// become candidates in turn. Every join is a path of the continuous probe, so the reached set
+/// stays inside the continuous one. The candidates are few (≈ 10³ voxels at R0 = 130, D1 = 0.1)
+/// and the work list is serial, so the result does not depend on the thread count.
+#[allow(clippy::too_many_arguments)]
+fn open_necks(
+    state: &mut [u8],
+    region: &Region,
+    x: &[Vec3],
+    touches: &(impl Fn(&Vec3) -> bool + Sync),
+    rb: f64,
+    v: f64,
+    r_probe: f64,
+    cut: &[u64],
+) -> (u64, u64) {
+    let [nx, ny, nz] = region.dims;
+    let nxy = nx * ny;
+    let lo = region.boxed.map(|s| s.lo);
+    let stride = [1, nx, nxy];
+    let dims = [nx, ny, nz];
+    let at = |i: usize| [i % nx, i / nx % ny, i / nxy];
+    let centre = |i: usize| {
+        let a = at(i);
+        Vec3::new(
+            (lo[0] + a[0] as i64) as f64 * v,
+            (lo[1] + a[1] as i64) as f64 * v,
+            (lo[2] + a[2] as i64) as f64 * v,
+        )
+    };
+    // The voxels within two (Chebyshev) of voxel i, nearest first (then in index order).
+    let mut ring: Vec<[i64; 3]> = (-2i64..=2)
+        .flat_map(|k| (-2i64..=2).flat_map(move |j| (-2i64..=2).map(move |i| [i, j, k])))
+        .filter(|d| *d != [0, 0, 0])
+        .collect();
+    ring.sort_by_key(|d| d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    let ring_step: Vec<isize> = ring
+        .iter()
+        .map(|d| d[0] as isize + d[1] as isize * nx as isize + d[2] as isize * nxy as isize)
+        .collect();
+    // The first voxel around i (nearest first) for which `hit` holds.
+    let find_around = |i: usize, hit: &mut dyn FnMut(usize) -> bool| -> Option<usize> {
+        let a = at(i);
+        if (0..3).all(|ax| a[ax] >= 2 && a[ax] + 2 < dims[ax]) {
+            ring_step
+                .iter()
+                .map(|&d| (i as isize + d) as usize)
+                .find(|&j| hit(j))
+        } else {
+            ring.iter()
+                .filter_map(|d| {
+                    let b: [i64; 3] = std::array::from_fn(|ax| a[ax] as i64 + d[ax]);
+                    (0..3)
+                        .all(|ax| b[ax] >= 0 && b[ax] < dims[ax] as i64)
+                        .then(|| (b[2] as usize * ny + b[1] as usize) * nx + b[0] as usize)
+                })
+                .find(|&j| hit(j))
+        }
+    };
+    // Beads near the wall's inside, in cells of edge rb.
+    let cell_of = |p: Vec3| [p.x, p.y, p.z].map(|c| (c / rb).floor() as i64);
+    let mut cells: std::collections::HashMap<[i64; 3], Vec<Vec3>> = Default::default();
+    for p in x.iter().filter(|p| touches(p)) {
+        cells.entry(cell_of(*p)).or_default().push(*p);
+    }
+    let (rb2, probe2) = (rb * rb, r_probe * r_probe);
+    // Are the free points a and b joined in the box of the two widened by a voxel?
+    let joined = |a: Vec3, b: Vec3| -> bool {
+        let f = v / NECK_REFINE as f64;
+        let origin = a.min(b) - Vec3::splat(v);
+        let span = (b - a).abs() + Vec3::splat(2.0 * v);
+        let n = [span.x, span.y, span.z].map(|s| (s / f).round() as usize + 1);
+        let (c0, c1) = (
+            cell_of(origin - Vec3::splat(rb)),
+            cell_of(origin + span + Vec3::splat(rb)),
+        );
+        let mut near = Vec::new();
+        for k in c0[2]..=c1[2] {
+            for j in c0[1]..=c1[1] {
+                for i in c0[0]..=c1[0] {
+                    if let Some(list) = cells.get(&[i, j, k]) {
+                        near.extend_from_slice(list);
+                    }
+                }
+            }
+        }
+        let fine_at = |i: usize| [i % n[0], i / n[0] % n[1], i / (n[0] * n[1])];
+        let point = |i: usize| {
+            let a = fine_at(i);
+            origin + Vec3::new(a[0] as f64, a[1] as f64, a[2] as f64) * f
+        };
+        let free = |c: Vec3| {
+            c.length_squared() <= probe2 && near.iter().all(|&p| (c - p).length_squared() >= rb2)
+        };
+        let segment_free = |c: Vec3, d: Vec3| {
+            let e = d - c;
+            near.iter().all(|&p| {
+                let t = ((p - c).dot(e) / e.length_squared()).clamp(0.0, 1.0);
+                (c + e * t - p).length_squared() >= rb2
+            })
+        };
+        let index = |p: Vec3| {
+            let o = ((p - origin) / f).round();
+            (o.z as usize * n[1] + o.y as usize) * n[0] + o.x as usize
+        };
+        let (start, goal) = (index(a), index(b));
+        let fine_stride = [1, n[0], n[0] * n[1]];
+        // 0 not yet seen, 1 blocked, 2 reached.
+        let mut mark = vec![0u8; n[0] * n[1] * n[2]];
+        mark[start] = 2;
+        let mut queue = vec![start];
+        while let Some(i) = queue.pop() {
+            let (ci, ai) = (point(i), fine_at(i));
+            for ax in 0..3 {
+                let down = (ai[ax] > 0).then(|| i - fine_stride[ax]);
+                let up = (ai[ax] + 1 < n[ax]).then(|| i + fine_stride[ax]);
+                for j in [down, up].into_iter().flatten() {
+                    if mark[j] != 0 {
+                        continue;
+                    }
+                    let cj = point(j);
+                    if !free(cj) {
+                        mark[j] = 1;
+                    } else if segment_free(ci, cj) {
+                        if j == goal {
+                            return true;
+                        }
+                        mark[j] = 2;
+                        queue.push(j);
+                    }
+                }
+            }
+        }
+        false
+    };
+    let is_cut = |i: usize, ax: usize| cut.binary_search(&(3 * i as u64 + ax as u64)).is_ok();
+    // Initial candidates: free voxels with a reached one within two voxels.
+    let state_ro: &[u8] = state;
+    let mut work: std::collections::VecDeque<usize> = (0..nz)
+        .into_par_iter()
+        .flat_map_iter(|k| {
+            (k * nxy..(k + 1) * nxy)
+                .filter(|&i| {
+                    state_ro[i] == FREE && find_around(i, &mut |j| state_ro[j] == REACHED).is_some()
+                })
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    let mut tested = std::collections::HashSet::new();
+    let (mut necks, mut added) = (0u64, 0u64);
+    while let Some(u) = work.pop_front() {
+        if state[u] != FREE {
+            continue;
+        }
+        let Some(r) = find_around(u, &mut |j| state[j] == REACHED) else {
+            continue;
+        };
+        if !tested.insert((u, r)) || !joined(centre(u), centre(r)) {
+            continue;
+        }
+        necks += 1;
+        // Fill u's component through uncut edges; the free voxels near its surface (voxels with
+        // a blocked neighbour) become candidates.
+        state[u] = REACHED;
+        let mut queue = vec![u];
+        let mut surface = Vec::new();
+        while let Some(i) = queue.pop() {
+            added += 1;
+            let ai = at(i);
+            if (0..3).any(|ax| {
+                (ai[ax] > 0 && state[i - stride[ax]] == BLOCKED)
+                    || (ai[ax] + 1 < dims[ax] && state[i + stride[ax]] == BLOCKED)
+            }) {
+                surface.push(i);
+            }
+            for ax in 0..3 {
+                if ai[ax] > 0 && state[i - stride[ax]] == FREE && !is_cut(i - stride[ax], ax) {
+                    state[i - stride[ax]] = REACHED;
+                    queue.push(i - stride[ax]);
+                }
+                if ai[ax] + 1 < dims[ax] && state[i + stride[ax]] == FREE && !is_cut(i, ax) {
+                    state[i + stride[ax]] = REACHED;
+                    queue.push(i + stride[ax]);
+                }
+            }
+        }
+        for i in surface {
+            let mut near_free = Vec::new();
+            find_around(i, &mut |j| {
+                if state[j] == FREE {
+                    near_free.push(j);
+                }
+                false
+            });
+            work.extend(near_free);
+        }
+    }
+    (necks, added)
 }
 
 /// Grid edges between two free probe centres whose segment a bead cuts, as sorted keys
@@ -880,11 +1104,32 @@ fn cut_edges(
                 if !(e0 < 0.0 && e1 > 0.0 && boxed[a].contains(i0) && boxed[a].contains(i0 + 1)) {
                     continue;
                 }
+                // Only an annulus of the disc can hold such edges: rb² − min(e0², e1²) ≤ q < rb².
+                let m = (e0 * e0).min(e1 * e1);
                 let (jlo, jhi) = offset_range(p[b], rb, v, boxed[b]);
-                let (klo, khi) = offset_range(p[c], rb, v, boxed[c]);
                 for j in jlo..=jhi {
                     let db = j as f64 * v - p[b];
-                    for k in klo..=khi {
+                    let hi2 = rb2 - db * db;
+                    if hi2 <= 0.0 {
+                        continue;
+                    }
+                    let (s_in, s_out) = ((hi2 - m).max(0.0).sqrt(), hi2.sqrt());
+                    // The two intervals of dc = k·v − p[c] with s_in ≤ |dc| < s_out (one too wide
+                    // on each side; the test below is exact).
+                    let below = offset_range(
+                        p[c] - 0.5 * (s_in + s_out),
+                        0.5 * (s_out - s_in),
+                        v,
+                        boxed[c],
+                    );
+                    let above = offset_range(
+                        p[c] + 0.5 * (s_in + s_out),
+                        0.5 * (s_out - s_in),
+                        v,
+                        boxed[c],
+                    );
+                    let ks = (below.0..=below.1).chain((above.0.max(below.1 + 1))..=above.1);
+                    for k in ks {
                         let dc = k as f64 * v - p[c];
                         let q = db * db + dc * dc;
                         if q < rb2 && e0 * e0 + q >= rb2 && e1 * e1 + q >= rb2 {
@@ -1958,6 +2203,38 @@ mod tests {
         println!("open {open:.2}, ring {closed:.2}, plugged {plugged:.2}, pocket {pocket:.2}");
         assert!((closed - plugged).abs() < 0.05 * pocket);
         assert!(open - closed > 0.8 * pocket);
+    }
+
+    /// A cavity the probe reaches only through a slit thinner than the voxel: two concentric
+    /// shells of beads, 2(r_p + h/2) + 0.15 apart, the outer open at +z, the inner at −z. The
+    /// 6-connected fill meets the slit only in islands of voxel centres; the fine local test
+    /// joins them. With the inner shell closed the cavity stays out.
+    #[test]
+    fn a_slit_thinner_than_the_voxel_is_passed() {
+        let opts = VoidOptions::for_thickness(H);
+        let rho = opts.probe_radius + opts.bead_radius;
+        let (r_in, slit) = (4.0, 0.15);
+        assert!(slit < opts.voxel);
+        let r_out = r_in + 2.0 * rho + slit;
+        let shell = |r: f64, cap_z: Option<f64>| -> Vec<Vec3> {
+            fibonacci_shell(r, 0.3)
+                .into_iter()
+                .filter(|p| cap_z.is_none_or(|z| (p.z / r) * z.signum() < z.abs()))
+                .collect()
+        };
+        let outer = shell(r_out, Some(0.8));
+        let open: Vec<Vec3> = outer
+            .iter()
+            .copied()
+            .chain(shell(r_in, Some(-0.8)))
+            .collect();
+        let closed: Vec<Vec3> = outer.iter().copied().chain(shell(r_in, None)).collect();
+        let rw = r_out + 2.0;
+        let [open, closed] =
+            [&open, &closed].map(|x| void_volume(x, rw, &opts).unwrap().void_volume);
+        let cavity = 4.0 * PI / 3.0 * (r_in - H / 2.0).powi(3);
+        println!("open {open:.2}, closed {closed:.2}, cavity {cavity:.2}");
+        assert!(open - closed > 0.8 * cavity);
     }
 
     #[test]
