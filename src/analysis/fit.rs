@@ -8,11 +8,14 @@
 //!   [`MIN_POINTS`]) whose RMS residual about their own line is at most `tol` in ln D (default
 //!   0.03, i.e. 3% scatter), whose slope is positive and whose ln P* explains at least
 //!   [`MIN_R2`] of the variance of ln D, the one spanning the widest range of ln P*; of equal
-//!   spans, the one at lower pressure. Curves bend away from one power law at high pressure (the
-//!   paper's Fig. 1), which is what bounds the window. The last two conditions keep out the
+//!   spans, the one at lower pressure; and along whose line D changes by at least 10%
+//!   ([`MIN_LN_D_CHANGE`]). Curves bend away from one power law at high pressure (the
+//!   paper's Fig. 1), which is what bounds the window. The last conditions keep out the
 //!   stretches where D does not follow P* at all: before the wall has really grabbed the sheet,
 //!   D hardly changes while a small, noisy P* spans decades (a window of slope ≈ 0 and tiny
-//!   residual), and an uncrumpled sheet's D2 falls as it starts to crumple.
+//!   residual; when the wall creeps in slowly, D1 and the touching sheet's P* rise together so
+//!   cleanly that ln P* explains ln D, and only the size of the change tells it apart), and an
+//!   uncrumpled sheet's D2 falls as it starts to crumple.
 //!
 //! The 95% interval of s (and of α) is the 2.5–97.5 percentile range of `boots` bootstrap refits
 //! of the window's points (resampled with replacement by a seeded ChaCha8 generator, so the
@@ -25,6 +28,8 @@ use serde::Serialize;
 pub const MIN_POINTS: usize = 5;
 /// Least fraction of the variance of ln D an automatic window's line must explain.
 pub const MIN_R2: f64 = 0.9;
+/// Least change of ln D along an automatic window's line (D changes by ≥ 10% across it).
+pub const MIN_LN_D_CHANGE: f64 = 0.1;
 
 #[derive(Debug, Clone, Serialize)]
 pub struct PowerLaw {
@@ -129,7 +134,11 @@ pub fn fit_power_law(
                     }
                     let (slope, icpt, rms) = line(w);
                     let positive = slope > 0.0; // false for NaN too
-                    if rms > tol || !positive || r_squared(w, slope, icpt) < MIN_R2 {
+                    if rms > tol
+                        || !positive
+                        || slope * span < MIN_LN_D_CHANGE
+                        || r_squared(w, slope, icpt) < MIN_R2
+                    {
                         continue;
                     }
                     if best.is_none_or(|(b, _, _)| span > b) {
@@ -274,6 +283,32 @@ mod tests {
         )
         .unwrap();
         assert_eq!(g.n, f.n);
+    }
+
+    /// The slow wall's start (R0 = 130 at speed 0.03): D1 rises by a fraction of a percent while
+    /// P* rises over two decades, the two tied so closely that the window passes the residual
+    /// and R² tests (it did, with s = 0.003). It changes D by too little to be a power law of D.
+    #[test]
+    fn automatic_window_skips_a_flat_clean_start() {
+        let mut pts: Vec<(f64, f64)> = (0..40)
+            .map(|k| {
+                let p = 1e-6 * 10f64.powf(4.0 * k as f64 / 40.0);
+                (p, 0.0025 * p.powf(0.003))
+            })
+            .collect();
+        pts.extend((0..12).map(|k| {
+            let p = 0.01 * 1.25f64.powi(k);
+            (p, 0.3 * p.powf(0.3) * noisy(k as usize + 50, 0.01))
+        }));
+        let f = fit_power_law(&pts, Region::Auto { tol: 0.03 }, 100, 1).unwrap();
+        assert!(
+            f.p_min >= 0.01 * (1.0 - 1e-9),
+            "window [{}, {}], s = {}",
+            f.p_min,
+            f.p_max,
+            f.s
+        );
+        assert!((f.s - 0.3).abs() < 0.02, "s = {}", f.s);
     }
 
     #[test]

@@ -29,8 +29,9 @@
 //!    |c| = R − r_p no bead cuts (`false_seeds`; and, in the box, at the free voxels outside I),
 //!    as connected components of the free runs along x (see `run_fill`). Two free
 //!    neighbours are joined only if the segment between them is free too (`cut_edges`): every
-//!    path of the fill is then a path of the continuous probe, and halving the voxel can only add
-//!    reached centres, never remove them.
+//!    path of the fill is then a path of the continuous probe. Necks and slits of the probe
+//!    space thinner than a voxel, which no voxel centre may lie in, are passed by a local test
+//!    on a finer grid (`open_necks`).
 //! 4. A voxel is *void* if its centre is within r_p + [`DILATION_SLACK`]·voxel (a first-order
 //!    discretisation correction, 1/4 voxel, see there) of a reached voxel centre and |c| ≤ R. This
 //!    is evaluated with an exact, separable squared Euclidean distance transform in voxel units,
@@ -1074,7 +1075,7 @@ fn open_necks(
 /// centres face each other across it would otherwise join a pocket to the wall. With the cut
 /// edges left out of the flood fill every path of the fill is a path of the continuous probe
 /// (the probe-centre space inside the wall is the ball minus balls, and the wall's ball is
-/// convex), so the reached set can only grow as the voxel is halved (the finer grid holds the
+/// convex), and a path of the fill is one on the grid of half the voxel too (that grid holds the
 /// coarse centres and the midpoints of the coarse edges).
 fn cut_edges(
     x: &[Vec3],
