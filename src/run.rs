@@ -86,10 +86,10 @@ impl std::fmt::Display for StepFault {
 ///   kinetic-energy change of GJF's friction step (`integrate::langevin`, module doc).
 /// * `q_limit`: the kinetic energy the displacement limit removed.
 ///
-/// Then w_wall = (e_total − e_total(0)) + q_bath + q_limit up to velocity Verlet's O(dt²) error
-/// (`tests/energy_balance.rs`, docs/validation.md), for an elastic sheet whose displacement limit
-/// does not act. For a plastic sheet the remainder is also the energy dissipated by plastic flow
-/// (the return map lowers the bending energy at fixed positions), which is not counted apart.
+/// Then w_wall = (e_total − e_total(0)) + q_bath + q_limit + q_plastic up to velocity Verlet's
+/// O(dt²) error (`tests/energy_balance.rs`, docs/validation.md), when the displacement limit does
+/// not act; q_plastic (thermo.csv, [`crate::energy::Bending::plastic_work`]) is the plastic work of
+/// the hinges, a function of their state, so it is not part of this ledger or of checkpoints.
 /// NaN: unknown (a run resumed from a version-2 checkpoint, `io::state`).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
 pub struct EnergyLedger {
@@ -485,6 +485,7 @@ impl Simulation {
             w_wall: self.ledger.w_wall,
             q_bath: self.ledger.q_bath,
             q_limit: self.ledger.q_limit,
+            q_plastic: self.sys.model.bending.plastic_work(),
         }
     }
 

@@ -1,6 +1,6 @@
 //! The energy accounting of thermo.csv: the work of the wall on the sheet equals the change of
 //! the sheet's energy plus the heat taken by the thermostat and the displacement limit,
-//! w_wall = Δe_total + q_bath + q_limit, up to the integrator's O(dt²) error.
+//! w_wall = Δe_total + q_bath + q_limit + q_plastic, up to the integrator's O(dt²) error.
 
 use crumple::config::Config;
 use crumple::run::Simulation;
@@ -9,8 +9,12 @@ use crumple::run::Simulation;
 /// steps. No initial waviness and a smaller per-bead perturbation, so that the displacement
 /// limit does not act (it would blur the dt² law, see `limited_steps_are_accounted`).
 fn config(extra_dynamics: &str) -> Config {
+    config_with("", extra_dynamics)
+}
+
+fn config_with(extra_material: &str, extra_dynamics: &str) -> Config {
     let text = format!(
-        "[sheet]\nr0 = 10.0\n[material]\nk_bend = 1000.0\n[wall]\nspeed = 0.5\n\
+        "[sheet]\nr0 = 10.0\n[material]\nk_bend = 1000.0\n{extra_material}\n[wall]\nspeed = 0.5\n\
          [dynamics]\nwaviness = 0.0\nperturbation = 0.02\n{extra_dynamics}\n[stop]\nd1 = 0.4\n"
     );
     Config::from_toml(&text).unwrap().resolve().unwrap()
@@ -21,6 +25,8 @@ struct Balance {
     de: f64,
     q_bath: f64,
     q_limit: f64,
+    /// The hinges' plastic work (0 for an elastic sheet).
+    q_plastic: f64,
     limited: u64,
     /// The friction's share alone, Σ γ·dt·|Δx/dt|² (computed here from the positions).
     friction: f64,
@@ -28,7 +34,7 @@ struct Balance {
 
 impl Balance {
     fn mismatch(&self) -> f64 {
-        self.w_wall - self.de - self.q_bath - self.q_limit
+        self.w_wall - self.de - self.q_bath - self.q_limit - self.q_plastic
     }
 }
 
@@ -64,6 +70,7 @@ fn run_for(cfg: &Config, dt_factor: f64, t: f64) -> Balance {
         de: total_energy(&sim) - e0,
         q_bath: sim.ledger.q_bath,
         q_limit: sim.ledger.q_limit,
+        q_plastic: sim.sys.model.bending.plastic_work(),
         limited,
         friction,
     }
@@ -206,14 +213,16 @@ fn thermo_rows_balance() {
     run_cli(&cfg, &out);
     let (head, rows) = table(&out.join("thermo.csv"));
     assert_eq!(
-        head[head.len() - 4..],
-        ["phase", "w_wall", "q_bath", "q_limit"].map(String::from)
+        head[head.len() - 5..],
+        ["phase", "w_wall", "q_bath", "q_limit", "q_plastic"].map(String::from)
     );
     let col = |name: &str| -> Vec<f64> {
         let k = head.iter().position(|h| h == name).unwrap();
         rows.iter().map(|r| r[k].parse().unwrap()).collect()
     };
     let (w, e, qb, ql) = (col("w_wall"), col("e_total"), col("q_bath"), col("q_limit"));
+    // An elastic sheet: no plastic work.
+    assert!(col("q_plastic").iter().all(|&q| q == 0.0));
     assert!(w.windows(2).all(|p| p[1] >= p[0]), "w_wall fell");
     let last = rows.len() - 1;
     assert!(w[last] > 1e3, "{}", w[last]);
@@ -229,7 +238,8 @@ fn thermo_rows_balance() {
 
 /// A run resumed from a version-2 checkpoint (what crumple wrote before these columns), with a
 /// thermo.csv of the old columns: the trajectory continues bit for bit, the old rows gain NaN
-/// accounting columns, and the accounting stays NaN (unknown) after the resume.
+/// accounting columns, and the accounting stays NaN (unknown) after the resume — but for the
+/// plastic work, a function of the state, which the resumed rows carry as the whole run's.
 #[test]
 fn a_version_2_checkpoint_resumes_with_unknown_accounting() {
     use crumple::io::state::SavedState;
@@ -251,7 +261,7 @@ fn a_version_2_checkpoint_resumes_with_unknown_accounting() {
     let v2 = SavedState::read(mid).unwrap().to_version_2_bytes().unwrap();
     std::fs::write(old.join("checkpoints").join(mid.file_name().unwrap()), v2).unwrap();
     let (head, rows) = table(&whole.join("thermo.csv"));
-    let k_old = head.len() - 3;
+    let k_old = head.len() - 4;
     let text: String = std::iter::once(head[..k_old].join(","))
         .chain(rows.iter().map(|r| r[..k_old].join(",")))
         .map(|l| l + "\n")
@@ -271,7 +281,12 @@ fn a_version_2_checkpoint_resumes_with_unknown_accounting() {
     assert_eq!(rows2.len(), rows.len());
     for (a, b) in rows.iter().zip(&rows2) {
         assert_eq!(a[..k_old], b[..k_old], "row of step {} differs", a[0]);
-        assert!(b[k_old..].iter().all(|v| v == "NaN"), "{b:?}");
+        assert!(b[k_old..k_old + 3].iter().all(|v| v == "NaN"), "{b:?}");
+        let resumed = a[0].parse::<u64>().unwrap() > mid_step;
+        assert_eq!(b[k_old + 3] == "NaN", !resumed, "{b:?}");
+        if resumed {
+            assert_eq!(a[k_old + 3], b[k_old + 3]);
+        }
     }
     let last = |dir: &std::path::Path| {
         SavedState::read(crumple::run::list_checkpoints(dir).last().unwrap()).unwrap()
@@ -280,4 +295,31 @@ fn a_version_2_checkpoint_resumes_with_unknown_accounting() {
     assert!(a.step > mid_step);
     assert_eq!((a.step, &a.x, &a.v), (b.step, &b.x, &b.v));
     assert!(b.ledger.w_wall.is_nan() && !a.ledger.w_wall.is_nan());
+}
+
+/// A plastic sheet: the return map lowers the bending energy at fixed positions, and the hinges'
+/// plastic work (thermo.csv's q_plastic) is that energy. With it the balance closes as for the
+/// elastic sheet; without it it misses by the plastic work.
+#[test]
+fn plastic_work_closes_the_balance() {
+    let cfg = config_with("plastic = true", "");
+    let dt = cfg.dynamics.dt.unwrap();
+    let b = run_for(&cfg, 1.0, 5000.0 * dt);
+    eprintln!(
+        "plastic: w_wall = {:.6e}, Δe_total = {:.6e}, q_bath = {:.6e}, q_plastic = {:.6e}, mismatch = {:.3e} ({:.2e} of w_wall), limited = {}",
+        b.w_wall, b.de, b.q_bath, b.q_plastic, b.mismatch(), b.mismatch() / b.w_wall, b.limited
+    );
+    assert_eq!(b.limited, 0, "the displacement limit acted");
+    assert!(
+        b.q_plastic > 0.02 * b.w_wall,
+        "little plastic flow: {:e}",
+        b.q_plastic
+    );
+    assert!(
+        b.mismatch().abs() < 1e-3 * b.w_wall,
+        "mismatch {:e} of w_wall {:e}",
+        b.mismatch(),
+        b.w_wall
+    );
+    assert!(b.mismatch().abs() < 0.1 * b.q_plastic);
 }

@@ -465,7 +465,7 @@ fn work_analysis(
         if let Some(b) = w.balance {
             let _ = writeln!(
                 text,
-                "work: balance dE_total + Q_bath + Q_limit = {b:.4e} against W = {:.4e} ({:+.2e} relative)",
+                "work: balance dE_total + Q_bath + Q_limit + Q_plastic = {b:.4e} against W = {:.4e} ({:+.2e} relative)",
                 w.w,
                 (b - w.w) / w.w
             );
@@ -572,7 +572,7 @@ fn work_analysis(
     ));
     if res.work.iter().all(|w| w.balance.is_some()) {
         series.push(Series::new(
-            "ΔE_total + Q_bath + Q_limit",
+            "ΔE_total + Q_bath + Q_limit + Q_plastic",
             res.work
                 .iter()
                 .map(|w| (w.r_wall, w.balance.unwrap_or(f64::NAN)))

@@ -9,8 +9,10 @@
 //! * The stored energy E_stored = e_stretch + e_bend + e_wca; the rest of e_total is e_wall,
 //!   e_barrier and e_kin.
 //! * The balance: with the cumulative `q_bath` (removed by the thermostat) and `q_limit` (removed
-//!   by the displacement limiter), W = Δe_total + q_bath + q_limit, Δ since the first row. Older
-//!   runs lack these columns; the balance is then left empty.
+//!   by the displacement limiter), W = Δe_total + q_bath + q_limit + q_plastic, Δ since the
+//!   first row, q_plastic the plastic work of the hinges (0 for an elastic sheet; counted as 0
+//!   when the column is missing, as in runs before it was written). Older runs lack the first two
+//!   columns; the balance is then left empty.
 //!
 //! The paper's scaling: F ~ R^(−1/α) gives W ~ R^(1 − 1/α) for R ≪ R0. Over a finite window
 //! [R_lo, R_hi] where F = C R^(−q), W(R) = W(R_hi) + C (R^(1−q) − R_hi^(1−q))/(q − 1) is a power
@@ -118,7 +120,9 @@ pub struct WorkRow {
     pub de_total: f64,
     pub q_bath: Option<f64>,
     pub q_limit: Option<f64>,
-    /// de_total + q_bath + q_limit (when both columns exist): equals W if energy is accounted for.
+    pub q_plastic: Option<f64>,
+    /// de_total + q_bath + q_limit + q_plastic (when the first two columns exist): equals W if
+    /// energy is accounted for.
     pub balance: Option<f64>,
 }
 
@@ -139,6 +143,7 @@ pub fn work_rows(t: &Table) -> Result<Vec<WorkRow>, String> {
     let w_wall = t.optional("w_wall")?;
     let q_bath = t.optional("q_bath")?;
     let q_limit = t.optional("q_limit")?;
+    let q_plastic = t.optional("q_plastic")?;
     if r.is_empty() {
         return Err(format!("{}: no rows", t.path.display()));
     }
@@ -158,8 +163,9 @@ pub fn work_rows(t: &Table) -> Result<Vec<WorkRow>, String> {
             w += p[k] * dv;
         }
         let bar = ebar.as_ref().map_or(0.0, |b| b[k]);
+        let qp = q_plastic.as_ref().map(|c| c[k]);
         let balance = match (&q_bath, &q_limit) {
-            (Some(qb), Some(ql)) => Some(et[k] - et[0] + qb[k] + ql[k]),
+            (Some(qb), Some(ql)) => Some(et[k] - et[0] + qb[k] + ql[k] + qp.unwrap_or(0.0)),
             _ => None,
         };
         let ww = w_wall.as_ref().map(|c| c[k]);
@@ -179,6 +185,7 @@ pub fn work_rows(t: &Table) -> Result<Vec<WorkRow>, String> {
             de_total: et[k] - et[0],
             q_bath: q_bath.as_ref().map(|c| c[k]),
             q_limit: q_limit.as_ref().map(|c| c[k]),
+            q_plastic: qp,
             balance,
         });
     }

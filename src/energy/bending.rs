@@ -92,6 +92,13 @@ impl Bending {
             .collect()
     }
 
+    /// The energy plastic flow has dissipated so far ([`PlasticLaw::plastic_work`]); 0 when
+    /// elastic.
+    pub fn plastic_work(&self) -> f64 {
+        self.plastic
+            .map_or(0.0, |law| law.plastic_work(self.kappa, &self.yield_now))
+    }
+
     /// Adds the bending forces; with `plastic_update` applies the return map first.
     pub fn add_forces_checked(
         &mut self,

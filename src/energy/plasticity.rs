@@ -68,6 +68,27 @@ impl PlasticLaw {
         }
     }
 
+    /// The plastic work ∫ M dθ_p done on hinges whose yield angles are now `yield_now`, with
+    /// bending stiffness `kappa` (κ̃): the energy plastic flow has dissipated, the ledger's
+    /// `q_plastic`.
+    ///
+    /// In plastic flow the moment is M = κ̃ sin φ_c and each increment de of the excess adds
+    /// (1 − s)·de to |θ_p| and s·de to φ_c, so ∫ M |dθ_p| = κ̃ (1 − s)/s ∫ sin φ_c dφ_c =
+    /// κ̃ (1 − s)/s (cos θ_y − cos φ_c) per hinge, whatever the path (unloading and reloading
+    /// below φ_c do no plastic work). A state function: no accumulator to checkpoint. The return
+    /// map's finite increments dissipate κ̃(1 − s)e²/2 more per step of excess e (the overshoot's
+    /// energy), second order in the step; at R0 = 130 the ledger closes to 6.5e-6 of the wall's
+    /// work with it (docs/plasticity.md).
+    pub fn plastic_work(&self, kappa: f64, yield_now: &[f64]) -> f64 {
+        let s = self.hardening;
+        let c_y = self.yield_angle.cos();
+        kappa * (1.0 - s) / s
+            * yield_now
+                .iter()
+                .map(|&phi_c| c_y - phi_c.cos())
+                .sum::<f64>()
+    }
+
     /// The elastic angle φ(θ) of the analytic bilinear curve for a loading history: the turning
     /// points of θ followed by the current θ (starting from a flat, virgin hinge); returns φ at
     /// the last entry. Used by tests and docs.
@@ -92,6 +113,44 @@ impl PlasticLaw {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The plastic work is what the return map takes out of the hinge's energy κ̃(1 − cos φ),
+    /// step by step, along a path that loads, unloads, reverses and reloads: equal up to the
+    /// overshoot term κ̃(1 − s)e²/2 per step, which halves with the step.
+    #[test]
+    fn plastic_work_is_the_energy_the_return_map_removes() {
+        let law = PlasticLaw {
+            yield_angle: 0.17,
+            hardening: 0.5,
+        };
+        let kappa = 3.0;
+        let removed = |dtheta: f64| {
+            let mut st = law.initial();
+            let mut theta = 0.0;
+            let mut removed = 0.0;
+            for (target, sign) in [(0.9, 1.0), (-0.6, -1.0), (1.1, 1.0)] {
+                while (target - theta) * sign > 0.0 {
+                    theta += sign * dtheta;
+                    let before = (theta - st.theta_p).cos();
+                    law.return_map(theta, &mut st.theta_p, &mut st.yield_now);
+                    removed += kappa * ((theta - st.theta_p).cos() - before);
+                }
+            }
+            (removed, law.plastic_work(kappa, &[st.yield_now]))
+        };
+        let (r1, w1) = removed(1e-3);
+        let (r2, w2) = removed(5e-4);
+        assert!(w1 > 0.25 * kappa, "little plastic work: {w1}");
+        assert!(
+            (r1 - w1).abs() < 1e-3 * w1,
+            "{r1} removed, {w1} plastic work"
+        );
+        let ratio = (r1 - w1) / (r2 - w2);
+        assert!(
+            (1.8..2.2).contains(&ratio),
+            "the difference does not halve: {ratio}"
+        );
+    }
 
     #[test]
     fn bilinear_loading_unloading_reloading() {

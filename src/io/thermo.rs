@@ -36,10 +36,12 @@ pub struct ThermoRow {
     pub q_bath: f64,
     /// Kinetic energy removed by the displacement limit since step 0.
     pub q_limit: f64,
+    /// Energy dissipated by plastic flow of the hinges since step 0 (0 for an elastic sheet).
+    pub q_plastic: f64,
 }
 
 /// The columns of `thermo.csv`, in order.
-pub const THERMO_COLUMNS: [&str; 19] = [
+pub const THERMO_COLUMNS: [&str; 20] = [
     "step",
     "time",
     "r_wall",
@@ -59,6 +61,7 @@ pub const THERMO_COLUMNS: [&str; 19] = [
     "w_wall",
     "q_bath",
     "q_limit",
+    "q_plastic",
 ];
 
 /// One row of `holds.csv`: the relaxed state at the end of a hold.
@@ -276,6 +279,7 @@ mod tests {
             w_wall: 0.0,
             q_bath: 0.0,
             q_limit: 0.0,
+            q_plastic: 0.0,
         })
         .unwrap();
         t.flush().unwrap();
