@@ -814,11 +814,18 @@ fn false_seeds(
             for j in jlo..=jhi {
                 for i in ilo..=ihi {
                     let q = i * i + j * j;
-                    if q as f64 > shell.probe2 {
+                    let (dx, dy) = (i as f64 * v - p.x, j as f64 * v - p.y);
+                    if q as f64 > shell.probe2 || dx * dx + dy * dy >= reach2 {
                         continue;
                     }
                     let row = ((j - boxed[1].lo) as usize) * dims[0] + (i - boxed[0].lo) as usize;
-                    for k in klo..=khi {
+                    // The shell's offsets in this column, |k| in (√(seed2 − q), √(probe2 − q)],
+                    // a voxel wider on each side (the test below is exact).
+                    let k_in = (shell.seed2 - q as f64).max(0.0).sqrt().floor() as i64;
+                    let k_out = (shell.probe2 - q as f64).sqrt().ceil() as i64;
+                    let upper = (klo.max(k_in), khi.min(k_out));
+                    let lower = (klo.max(-k_out), khi.min(-k_in).min(upper.0 - 1));
+                    for k in (lower.0..=lower.1).chain(upper.0..=upper.1) {
                         let r2 = (q + k * k) as f64;
                         if r2 <= shell.seed2 || r2 > shell.probe2 {
                             continue;
