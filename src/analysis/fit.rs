@@ -245,6 +245,29 @@ mod tests {
         assert!((g.s - 0.25).abs() < 0.01);
     }
 
+    /// `n` points of D = 0.3 P*^0.3 with 1% noise from P* = 0.01 up, after a start that is no
+    /// power law of D.
+    fn tail(n: i32) -> impl Iterator<Item = (f64, f64)> {
+        (0..n).map(|k| {
+            let p = 0.01 * 1.25f64.powi(k);
+            (p, 0.3 * p.powf(0.3) * noisy(k as usize + 50, 0.01))
+        })
+    }
+
+    /// The automatic window lies in the tail and finds its slope.
+    fn window_is_the_tail(pts: &[(f64, f64)]) -> PowerLaw {
+        let f = fit_power_law(pts, Region::Auto { tol: 0.03 }, 100, 1).unwrap();
+        assert!(
+            f.p_min >= 0.01 * (1.0 - 1e-9),
+            "window [{}, {}], s = {}",
+            f.p_min,
+            f.p_max,
+            f.s
+        );
+        assert!((f.s - 0.3).abs() < 0.02, "s = {}", f.s);
+        f
+    }
+
     /// Before the wall grabs the sheet, D barely moves while a small, noisy P* spans decades: a
     /// flat stretch of tiny residual, wider in ln P* than the real power law after it. The
     /// automatic window skips it (slope ≈ 0, ln P* explains nothing of ln D).
@@ -259,18 +282,8 @@ mod tests {
                 (p, 0.05 * (1.0 + 0.004 * (u() - 0.5)))
             })
             .collect();
-        pts.extend((0..20).map(|k| {
-            let p = 0.01 * 1.25f64.powi(k);
-            (p, 0.3 * p.powf(0.3) * noisy(k as usize + 50, 0.01))
-        }));
-        let f = fit_power_law(&pts, Region::Auto { tol: 0.03 }, 100, 1).unwrap();
-        assert!(
-            f.p_min >= 0.01 * (1.0 - 1e-9),
-            "window [{}, {}]",
-            f.p_min,
-            f.p_max
-        );
-        assert!((f.s - 0.3).abs() < 0.02, "s = {}", f.s);
+        pts.extend(tail(20));
+        let f = window_is_the_tail(&pts);
         // Its ends are inside a window given by them.
         let g = fit_power_law(
             &pts,
@@ -296,19 +309,8 @@ mod tests {
                 (p, 0.0025 * p.powf(0.003))
             })
             .collect();
-        pts.extend((0..12).map(|k| {
-            let p = 0.01 * 1.25f64.powi(k);
-            (p, 0.3 * p.powf(0.3) * noisy(k as usize + 50, 0.01))
-        }));
-        let f = fit_power_law(&pts, Region::Auto { tol: 0.03 }, 100, 1).unwrap();
-        assert!(
-            f.p_min >= 0.01 * (1.0 - 1e-9),
-            "window [{}, {}], s = {}",
-            f.p_min,
-            f.p_max,
-            f.s
-        );
-        assert!((f.s - 0.3).abs() < 0.02, "s = {}", f.s);
+        pts.extend(tail(12));
+        window_is_the_tail(&pts);
     }
 
     #[test]

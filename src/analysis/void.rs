@@ -1012,10 +1012,9 @@ fn open_necks(
     let mut work: std::collections::VecDeque<usize> = (0..nz)
         .into_par_iter()
         .flat_map_iter(|k| {
-            (k * nxy..(k + 1) * nxy)
-                .filter(|&i| {
-                    state_ro[i] == FREE && find_around(i, &mut |j| state_ro[j] == REACHED).is_some()
-                })
+            memchr::memchr_iter(FREE, &state_ro[k * nxy..(k + 1) * nxy])
+                .map(|i| k * nxy + i)
+                .filter(|&i| find_around(i, &mut |j| state_ro[j] == REACHED).is_some())
                 .collect::<Vec<_>>()
         })
         .collect();
