@@ -861,6 +861,10 @@ fn false_seeds(
 
 /// Fine cells per voxel edge in the local test of [`open_necks`].
 const NECK_REFINE: usize = 4;
+/// How far (Chebyshev, in voxels) from the reached set [`open_necks`] looks for free voxels. At
+/// R0 = 130, D1 = 0.1, halving the voxel changed D2 by +9.7% with no neck test, +1.30% with a
+/// reach of 2 and +0.57% with 3 (the test's cost 0.10 → 0.15 s).
+const NECK_REACH: i64 = 3;
 
 /// Joins to the reached set the unreached free components that a neck narrower than the voxel
 /// joins to it in space; returns (necks opened, voxels added).
@@ -868,7 +872,8 @@ const NECK_REFINE: usize = 4;
 /// The 6-connected fill passes a neck of the probe-centre space only if voxel centres lie in it,
 /// so a pocket joined to the wall through a waist thinner than about a voxel was reached at one
 /// voxel and not at another (R0 = 130, D1 = 0.1: reached probe centres +3.7% on halving the
-/// voxel). Such a pocket has free voxels within two voxels (Chebyshev) of reached ones. Each of
+/// voxel). Such a pocket has free voxels within [`NECK_REACH`] voxels (Chebyshev) of reached
+/// ones. Each of
 /// them, in index order, is tested against its nearest reached voxel on a local grid
 /// `NECK_REFINE` times finer (the box of the two centres widened by one voxel; free points and
 /// uncut segments tested exactly against the beads and the wall); if the two are joined there,
@@ -901,9 +906,10 @@ fn open_necks(
             (lo[2] + a[2] as i64) as f64 * v,
         )
     };
-    // The voxels within two (Chebyshev) of voxel i, nearest first (then in index order).
-    let mut ring: Vec<[i64; 3]> = (-2i64..=2)
-        .flat_map(|k| (-2i64..=2).flat_map(move |j| (-2i64..=2).map(move |i| [i, j, k])))
+    // The voxels within NECK_REACH (Chebyshev) of voxel i, nearest first (then in index order).
+    let w = NECK_REACH;
+    let mut ring: Vec<[i64; 3]> = (-w..=w)
+        .flat_map(|k| (-w..=w).flat_map(move |j| (-w..=w).map(move |i| [i, j, k])))
         .filter(|d| *d != [0, 0, 0])
         .collect();
     ring.sort_by_key(|d| d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
@@ -914,7 +920,7 @@ fn open_necks(
     // The first voxel around i (nearest first) for which `hit` holds.
     let find_around = |i: usize, hit: &mut dyn FnMut(usize) -> bool| -> Option<usize> {
         let a = at(i);
-        if (0..3).all(|ax| a[ax] >= 2 && a[ax] + 2 < dims[ax]) {
+        if (0..3).all(|ax| a[ax] as i64 >= w && a[ax] as i64 + w < dims[ax] as i64) {
             ring_step
                 .iter()
                 .map(|&d| (i as isize + d) as usize)
@@ -1007,7 +1013,7 @@ fn open_necks(
         false
     };
     let is_cut = |i: usize, ax: usize| cut.binary_search(&(3 * i as u64 + ax as u64)).is_ok();
-    // Initial candidates: free voxels with a reached one within two voxels.
+    // Initial candidates: free voxels with a reached one within NECK_REACH voxels.
     let state_ro: &[u8] = state;
     let mut work: std::collections::VecDeque<usize> = (0..nz)
         .into_par_iter()
