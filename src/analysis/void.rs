@@ -806,8 +806,7 @@ fn false_seeds(
     let mut out: Vec<usize> = x
         .par_iter()
         .filter(|p| touches(p) && p.length() > inner)
-        .flat_map_iter(|&p| {
-            let mut found = Vec::new();
+        .fold(Vec::new, |mut found, &p| {
             let (ilo, ihi) = offset_range(p.x, reach, v, boxed[0]);
             let (jlo, jhi) = offset_range(p.y, reach, v, boxed[1]);
             let (klo, khi) = offset_range(p.z, reach, v, boxed[2]);
@@ -853,6 +852,7 @@ fn false_seeds(
             }
             found
         })
+        .flatten_iter()
         .collect();
     out.par_sort_unstable();
     out.dedup();
@@ -1108,8 +1108,7 @@ fn cut_edges(
     let mut cut: Vec<u64> = x
         .par_iter()
         .filter(|p| touches(p))
-        .flat_map_iter(|p| {
-            let mut out = Vec::new();
+        .fold(Vec::new, |mut out, p| {
             for a in 0..3 {
                 let (b, c) = ((a + 1) % 3, (a + 2) % 3);
                 let i0 = (p[a] / v).floor() as i64;
@@ -1155,6 +1154,7 @@ fn cut_edges(
             }
             out
         })
+        .flatten_iter()
         .collect();
     // Only edges between two free voxels matter to the fill (a bead may cut an edge whose end
     // another bead blocks).
