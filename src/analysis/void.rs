@@ -1147,7 +1147,12 @@ fn cut_edges(
                         if q < rb2 && e0 * e0 + q >= rb2 && e1 * e1 + q >= rb2 {
                             let mut off = [0i64; 3];
                             (off[a], off[b], off[c]) = (i0, j, k);
-                            out.push(3 * index(off) as u64 + a as u64);
+                            // Only edges between two free voxels matter to the fill (another
+                            // bead may block an end).
+                            let i = index(off);
+                            if state[i] != BLOCKED && state[i + stride[a]] != BLOCKED {
+                                out.push(3 * i as u64 + a as u64);
+                            }
                         }
                     }
                 }
@@ -1156,12 +1161,6 @@ fn cut_edges(
         })
         .flatten_iter()
         .collect();
-    // Only edges between two free voxels matter to the fill (a bead may cut an edge whose end
-    // another bead blocks).
-    cut.retain(|&e| {
-        let (i, a) = ((e / 3) as usize, (e % 3) as usize);
-        state[i] != BLOCKED && state[i + stride[a]] != BLOCKED
-    });
     cut.par_sort_unstable();
     cut.dedup();
     cut
