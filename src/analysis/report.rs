@@ -150,6 +150,7 @@ fn whole_window(
 /// Fits a series: `points` all of it (for the figure), `fit_points` the part after the cup.
 fn fit_series(
     name: &'static str,
+    falls_first: bool,
     points: Vec<(f64, f64)>,
     fit_points: &[(f64, f64)],
     opts: &AnalyzeOptions,
@@ -172,7 +173,7 @@ fn fit_series(
             );
         }
     }
-    let (lo, hi) = whole_window(opts, power.as_ref(), fit_points, name == "d2");
+    let (lo, hi) = whole_window(opts, power.as_ref(), fit_points, falls_first);
     let window: Vec<(f64, f64)> = fit_points
         .iter()
         .copied()
@@ -343,19 +344,23 @@ fn analyze_one(dir: &Path, opts: &AnalyzeOptions, text: &mut String) -> Result<R
         );
     }
     let mut fits = Vec::new();
-    for (name, pts) in [
+    // (name, whether the series falls before it rises (see `whole_window`), points).
+    for (name, falls_first, pts) in [
         (
             "d1",
+            false,
             rows.iter()
                 .map(|r| (r.step, r.p_star, r.d1))
                 .collect::<Vec<_>>(),
         ),
         (
             "d2",
+            true,
             rows.iter().map(|r| (r.step, r.p_star, r.d2)).collect(),
         ),
         (
             "d1_thermo",
+            false,
             work.iter().map(|w| (w.step, w.p_star, w.d1)).collect(),
         ),
     ] {
@@ -381,7 +386,7 @@ fn analyze_one(dir: &Path, opts: &AnalyzeOptions, text: &mut String) -> Result<R
             });
             continue;
         }
-        fits.push(fit_series(name, all, &after, opts, text));
+        fits.push(fit_series(name, falls_first, all, &after, opts, text));
     }
 
     Ok(RunResult {

@@ -289,6 +289,18 @@ impl Span {
     }
 }
 
+/// Whether the segment from `c` to `c + e` comes closer than √`r2` to `p` (its closest point;
+/// a zero-length segment is the point `c`).
+fn segment_near(c: Vec3, e: Vec3, p: Vec3, r2: f64) -> bool {
+    let len2 = e.length_squared();
+    let t = if len2 > 0.0 {
+        ((p - c).dot(e) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (c + e * t - p).length_squared() < r2
+}
+
 /// Offsets [lo, hi] (clamped to `span`) of voxel centres d·v within (c − s, c + s), possibly one
 /// too wide on each side (callers check exactly).
 fn offset_range(c: f64, s: f64, v: f64, span: Span) -> (i64, i64) {
@@ -546,7 +558,6 @@ fn compute(
     let t_beads = clock.elapsed().as_secs_f64();
     let cut = cut_edges(x, &touches, rb, v, region.boxed, &state);
     let cut_count = cut.len();
-    let t_cut = clock.elapsed().as_secs_f64();
     let shell = Shell {
         probe2,
         seed2,
@@ -557,11 +568,6 @@ fn compute(
         state[i] = NOSEED;
     }
     let t_mark = clock.elapsed().as_secs_f64();
-    tracing::debug!(
-        "void mark: beads {t_beads:.3}, cut edges {:.3}, false seeds {:.3}",
-        t_cut - t_beads,
-        t_mark - t_cut
-    );
 
     // --- Step 3: flood fill, seeded with the outer shell and the free voxels outside I. ---
     let [ixs, iys, izs] = inner;
@@ -585,7 +591,7 @@ fn compute(
                 };
                 free += row.iter().filter(|&&s| s == FREE || s == NOSEED).count() as u64;
                 // The seeds: free voxels of [lo, hi] (offsets), the row outside the kept range,
-                // but for the false seeds (NOSEED), free voxels again once the row is seeded.
+                // but for the false seeds (NOSEED, free again after this pass).
                 let mut seed_segment = |lo: i64, hi: i64| {
                     let mut ib = (lo - bxs.lo) as usize;
                     let end = (hi - bxs.lo) as usize;
@@ -612,18 +618,17 @@ fn compute(
                         seed_segment(keep_hi + 1, bxs.hi);
                     }
                 }
-                for s in row.iter_mut().filter(|s| **s == NOSEED) {
-                    *s = FREE;
-                }
             }
             (count, free)
         })
         .collect();
+    for &i in &false_seeds {
+        state[i] = FREE;
+    }
     let free_in_box: u64 = seeded.iter().map(|s| s.1).sum();
     let mut reached_in_box: u64 = seeded.iter().map(|s| s.0).sum();
     reached_in_box += run_fill(&mut state, nx, ny, &cut);
-    let t_run = clock.elapsed().as_secs_f64();
-    tracing::debug!("void fill: runs {:.3}", t_run - t_mark);
+    let t_runs = clock.elapsed().as_secs_f64() - t_mark;
     let (necks, neck_voxels) = open_necks(&mut state, &region, x, &touches, rb, v, r_probe, &cut);
     reached_in_box += neck_voxels;
     drop(cut);
@@ -749,7 +754,7 @@ fn compute(
         s
     });
     tracing::debug!(
-        "void: box {:?} of {n}³, {cut_count} cut edges, {} false seeds, {necks} necks opened ({neck_voxels} voxels), phases (s): mark {:.3}, fill {:.3}, transform {:.3}, columns {:.3}",
+        "void: box {:?} of {n}³, {cut_count} cut edges, {} false seeds, {necks} necks opened ({neck_voxels} voxels), phases (s): mark {:.3} (beads {t_beads:.3}), fill {:.3} (runs {t_runs:.3}), transform {:.3}, columns {:.3}",
         region.dims,
         false_seeds.len(),
         t_mark,
@@ -838,13 +843,7 @@ fn false_seeds(
                             continue;
                         }
                         let out_to = c * (shell.r_probe / c.length()) - c;
-                        let len2 = out_to.length_squared();
-                        let t = if len2 > 0.0 {
-                            ((p - c).dot(out_to) / len2).clamp(0.0, 1.0)
-                        } else {
-                            0.0
-                        };
-                        if (c + out_to * t - p).length_squared() < rb2 {
+                        if segment_near(c, out_to, p, rb2) {
                             found.push(index);
                         }
                     }
@@ -971,13 +970,7 @@ fn open_necks(
         let free = |c: Vec3| {
             c.length_squared() <= probe2 && near.iter().all(|&p| (c - p).length_squared() >= rb2)
         };
-        let segment_free = |c: Vec3, d: Vec3| {
-            let e = d - c;
-            near.iter().all(|&p| {
-                let t = ((p - c).dot(e) / e.length_squared()).clamp(0.0, 1.0);
-                (c + e * t - p).length_squared() >= rb2
-            })
-        };
+        let segment_free = |c: Vec3, d: Vec3| near.iter().all(|&p| !segment_near(c, d - c, p, rb2));
         let index = |p: Vec3| {
             let o = ((p - origin) / f).round();
             (o.z as usize * n[1] + o.y as usize) * n[0] + o.x as usize
@@ -1063,14 +1056,12 @@ fn open_necks(
             }
         }
         for i in surface {
-            let mut near_free = Vec::new();
             find_around(i, &mut |j| {
                 if state[j] == FREE {
-                    near_free.push(j);
+                    work.push_back(j);
                 }
                 false
             });
-            work.extend(near_free);
         }
     }
     (necks, added)
@@ -1289,8 +1280,7 @@ fn run_fill(state: &mut [u8], nx: usize, ny: usize, cut: &[u64]) -> u64 {
                 let (lo, hi) = (a[0].max(b[0]), a[1].min(b[1]));
                 // Joined unless every edge of the overlap is cut.
                 if lo < hi
-                    && (cuts.is_empty()
-                        || cuts.iter().filter(|&&x| lo <= x && x < hi).count() < (hi - lo) as usize)
+                    && cuts.iter().filter(|&&x| lo <= x && x < hi).count() < (hi - lo) as usize
                 {
                     let (ra, rb) = (find(&mut parent, i as u32), find(&mut parent, j as u32));
                     if ra != rb {
@@ -2117,10 +2107,7 @@ mod tests {
                     continue;
                 }
                 let (c, e) = (centre(i), centre(i + stride[a]) - centre(i));
-                let hit = beads.iter().any(|&p| {
-                    let t = ((p - c).dot(e) / e.length_squared()).clamp(0.0, 1.0);
-                    (c + e * t - p).length_squared() < rb * rb
-                });
+                let hit = beads.iter().any(|&p| segment_near(c, e, p, rb * rb));
                 if hit {
                     expected.push(3 * i as u64 + a as u64);
                 }
