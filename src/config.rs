@@ -514,7 +514,7 @@ impl Config {
         }
         sa.skin = Some(skin);
         let ol = sa.overlap_limit.unwrap_or(0.5);
-        if !(ol >= 0.0 && ol < 1.0) {
+        if !(0.0..1.0).contains(&ol) {
             return Err(bad(
                 "self_avoidance.overlap_limit",
                 ol,

@@ -11,10 +11,9 @@
 //! run resumed from a checkpoint rebuilds its list at a different step and still reproduces the
 //! uninterrupted run exactly.
 
-use crate::par::SharedMut;
+use crate::par::{team_chunks, team_fill, SharedMut, CHUNK};
 use crate::sheet::Topology;
 use crate::Vec3;
-use rayon::prelude::*;
 
 #[derive(Debug, Clone)]
 pub struct NeighborList {
@@ -32,6 +31,9 @@ pub struct NeighborList {
     /// Positions in bucket order, one array per coordinate (the AVX-512 candidate test reads
     /// eight at a time).
     sorted_x: [Vec<f64>; 3],
+    /// Per chunk of beads in bucket order: their list lengths and their lists, as the build
+    /// finds them.
+    chunk_lists: Vec<(Vec<u32>, Vec<u32>)>,
     /// Number of builds so far.
     pub builds: u64,
     /// max |x − x_ref|² of the positions the next [`Self::update`] gets, when whoever moved the
@@ -102,6 +104,7 @@ impl NeighborList {
             bucket_start: Vec::new(),
             order: Vec::new(),
             sorted_x: [Vec::new(), Vec::new(), Vec::new()],
+            chunk_lists: Vec::new(),
             builds: 0,
             moved2: None,
         }
@@ -111,6 +114,12 @@ impl NeighborList {
     #[inline(always)]
     pub fn neighbors(&self, i: usize) -> &[u32] {
         &self.list[self.start[i] as usize..self.start[i + 1] as usize]
+    }
+
+    /// The number of stored pairs of the beads before bead i (`i` up to the bead count).
+    #[inline(always)]
+    pub fn offset(&self, i: usize) -> usize {
+        self.start[i] as usize
     }
 
     /// Total number of stored (directed) pairs.
@@ -173,10 +182,9 @@ impl NeighborList {
 
         // Counting sort of beads by bucket.
         self.bucket_of.resize(n, 0);
-        self.bucket_of
-            .par_iter_mut()
-            .enumerate()
-            .for_each(|(i, b)| *b = bucket(cell_of(x[i], inv), mask, bits) as u32);
+        team_fill(&mut self.bucket_of, |i| {
+            bucket(cell_of(x[i], inv), mask, bits) as u32
+        });
         // Counts at b + 2, prefix sums, then a fill that advances bucket_start[b + 1] from the
         // start of bucket b to its end: bucket b ends up as bucket_start[b]..bucket_start[b + 1]
         // with no second array of cursors.
@@ -197,10 +205,7 @@ impl NeighborList {
         let order = &self.order;
         for (d, col) in self.sorted_x.iter_mut().enumerate() {
             col.resize(n, 0.0);
-            col.par_iter_mut()
-                .with_min_len(crate::par::CHUNK)
-                .enumerate()
-                .for_each(|(k, p)| *p = x[order[k] as usize][d]);
+            team_fill(col, |k| x[order[k] as usize][d]);
         }
 
         let reach2 = reach * reach;
@@ -208,117 +213,119 @@ impl NeighborList {
         #[cfg(target_arch = "x86_64")]
         let avx512 = std::arch::is_x86_feature_detected!("avx512f")
             && std::arch::is_x86_feature_detected!("avx512vl");
-        // Per chunk of sorted positions: the list length of each, and the lists.
-        let chunks: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(crate::par::CHUNK))
-            .into_par_iter()
-            .map(|c| {
-                let lo = c * crate::par::CHUNK;
-                let hi = (lo + crate::par::CHUNK).min(n);
-                let mut counts = Vec::with_capacity(hi - lo);
-                let mut out = Vec::with_capacity((hi - lo) * 12);
-                let mut ranges = [(0u32, 0u32); 27];
-                let mut nranges = 0;
-                let mut cell = None;
-                for k in lo..hi {
-                    let i = order[k] as usize;
-                    let xi = Vec3::new(sx[k], sy[k], sz[k]);
-                    let ci = cell_of(xi, inv);
-                    if cell != Some(ci) {
-                        cell = Some(ci);
-                        nranges = 0;
-                        let part =
-                            |d: usize| [-1, 0, 1].map(|o: i64| axis_part(ci[d] + o, d, bits));
-                        let (px, py, pz) = (part(0), part(1), part(2));
-                        for hx in px {
-                            for hy in py {
-                                for hz in pz {
-                                    let b = bucket_of_parts(hx ^ hy ^ hz, mask);
-                                    let r = (bstart[b], bstart[b + 1]);
-                                    // Two neighbouring cells may share a bucket (rarely: the
-                                    // table has 4N buckets); its beads then come twice, and
-                                    // the list is deduplicated after sorting.
-                                    ranges[nranges] = r;
-                                    nranges += usize::from(r.0 < r.1);
-                                }
+        // Per chunk of sorted positions: the list length of each, and the lists (buffers kept
+        // from build to build).
+        let nchunks = n.div_ceil(CHUNK);
+        self.chunk_lists.resize_with(nchunks, Default::default);
+        let bufs = SharedMut(self.chunk_lists.as_mut_ptr());
+        team_chunks(nchunks, |c| {
+            // SAFETY: chunk c's buffers are this call's only.
+            let (counts, out) = unsafe { bufs.get(c) };
+            counts.clear();
+            out.clear();
+            let lo = c * CHUNK;
+            let hi = (lo + CHUNK).min(n);
+            let mut ranges = [(0u32, 0u32); 27];
+            let mut nranges = 0;
+            let mut cell = None;
+            for k in lo..hi {
+                let i = order[k] as usize;
+                let xi = Vec3::new(sx[k], sy[k], sz[k]);
+                let ci = cell_of(xi, inv);
+                if cell != Some(ci) {
+                    cell = Some(ci);
+                    nranges = 0;
+                    let part = |d: usize| [-1, 0, 1].map(|o: i64| axis_part(ci[d] + o, d, bits));
+                    let (px, py, pz) = (part(0), part(1), part(2));
+                    for hx in px {
+                        for hy in py {
+                            for hz in pz {
+                                let b = bucket_of_parts(hx ^ hy ^ hz, mask);
+                                let r = (bstart[b], bstart[b + 1]);
+                                // Two neighbouring cells may share a bucket (rarely: the
+                                // table has 4N buckets); its beads then come twice, and
+                                // the list is deduplicated after sorting.
+                                ranges[nranges] = r;
+                                nranges += usize::from(r.0 < r.1);
                             }
                         }
                     }
-                    let before = out.len();
-                    // Every candidate is written and kept only if within reach: no branch on
-                    // the distance test, which fails for most candidates in no predictable
-                    // pattern. Self and bonded partners (a few of the kept) go afterwards.
-                    let total: usize = ranges[..nranges]
-                        .iter()
-                        .map(|&(s, e)| (e - s) as usize)
-                        .sum();
-                    out.reserve(total);
-                    let mut len = before;
-                    let dst = out.spare_capacity_mut().as_mut_ptr();
-                    let cand = &ranges[..nranges];
-                    let pos = [&sx[..], &sy[..], &sz[..]];
-                    let dst = dst as *mut u32;
-                    // SAFETY: every range lies in the arrays (a bucket's); at most `total`
-                    // writes, reserved; the AVX-512 path only where the CPU has it.
-                    len += unsafe {
-                        #[cfg(target_arch = "x86_64")]
-                        if avx512 {
-                            within_reach_avx512(cand, pos, order, xi, reach2, dst)
-                        } else {
-                            within_reach(cand, pos, order, xi, reach2, dst)
-                        }
-                        #[cfg(not(target_arch = "x86_64"))]
-                        within_reach(cand, pos, order, xi, reach2, dst)
-                    };
-                    // SAFETY: the first `len - before` spare slots were written.
-                    unsafe { out.set_len(len) };
-                    // The bead and its bonded partners (six at most on the lattice), padded:
-                    // one vector compare per kept candidate instead of a search.
-                    let bonded = topo.bonded(i);
-                    let mut skip = [u32::MAX; 8];
-                    skip[0] = i as u32;
-                    let few = bonded.len() < skip.len();
-                    if few {
-                        // Element by element (a slice copy here became a memcpy call per bead,
-                        // a tenth of a flat sheet's step).
-                        for k in 0..skip.len() - 1 {
-                            if k < bonded.len() {
-                                skip[k + 1] = bonded[k];
-                            }
-                        }
-                    }
-                    let mut kept = before;
-                    for m in before..len {
-                        let j = out[m];
-                        out[kept] = j;
-                        let drop = if few {
-                            skip.iter().fold(false, |d, &s| d | (s == j))
-                        } else {
-                            j as usize == i || topo.is_bonded(i, j)
-                        };
-                        kept += usize::from(!drop);
-                    }
-                    out.truncate(kept);
-                    out[before..].sort_unstable();
-                    let mut len = before;
-                    for m in before..out.len() {
-                        if len == before || out[m] != out[len - 1] {
-                            out[len] = out[m];
-                            len += 1;
-                        }
-                    }
-                    out.truncate(len);
-                    counts.push((len - before) as u32);
                 }
-                (counts, out)
-            })
-            .collect();
+                let before = out.len();
+                // Every candidate is written and kept only if within reach: no branch on
+                // the distance test, which fails for most candidates in no predictable
+                // pattern. Self and bonded partners (a few of the kept) go afterwards.
+                let total: usize = ranges[..nranges]
+                    .iter()
+                    .map(|&(s, e)| (e - s) as usize)
+                    .sum();
+                out.reserve(total);
+                let mut len = before;
+                let dst = out.spare_capacity_mut().as_mut_ptr();
+                let cand = &ranges[..nranges];
+                let pos = [&sx[..], &sy[..], &sz[..]];
+                let dst = dst as *mut u32;
+                // SAFETY: every range lies in the arrays (a bucket's); at most `total`
+                // writes, reserved; the AVX-512 path only where the CPU has it.
+                len += unsafe {
+                    #[cfg(target_arch = "x86_64")]
+                    if avx512 {
+                        within_reach_avx512(cand, pos, order, xi, reach2, dst)
+                    } else {
+                        within_reach(cand, pos, order, xi, reach2, dst)
+                    }
+                    #[cfg(not(target_arch = "x86_64"))]
+                    within_reach(cand, pos, order, xi, reach2, dst)
+                };
+                // SAFETY: the first `len - before` spare slots were written.
+                unsafe { out.set_len(len) };
+                // The bead and its bonded partners (six at most on the lattice), padded:
+                // one vector compare per kept candidate instead of a search.
+                let bonded = topo.bonded(i);
+                let mut skip = [u32::MAX; 8];
+                skip[0] = i as u32;
+                let few = bonded.len() < skip.len();
+                if few {
+                    // Element by element (a slice copy here became a memcpy call per bead,
+                    // a tenth of a flat sheet's step).
+                    for k in 0..skip.len() - 1 {
+                        if k < bonded.len() {
+                            skip[k + 1] = bonded[k];
+                        }
+                    }
+                }
+                let mut kept = before;
+                for m in before..len {
+                    let j = out[m];
+                    out[kept] = j;
+                    let drop = if few {
+                        skip.iter().fold(false, |d, &s| d | (s == j))
+                    } else {
+                        j as usize == i || topo.is_bonded(i, j)
+                    };
+                    kept += usize::from(!drop);
+                }
+                out.truncate(kept);
+                out[before..].sort_unstable();
+                let mut len = before;
+                for m in before..out.len() {
+                    if len == before || out[m] != out[len - 1] {
+                        out[len] = out[m];
+                        len += 1;
+                    }
+                }
+                out.truncate(len);
+                counts.push((len - before) as u32);
+            }
+        });
+        let chunks = &self.chunk_lists;
 
         // Lists in bead order: each bead's start, then every chunk copies its lists in place.
         self.start.clear();
         self.start.resize(n + 1, 0);
         for (c, (counts, _)) in chunks.iter().enumerate() {
             for (k, &cnt) in counts.iter().enumerate() {
-                self.start[order[c * crate::par::CHUNK + k] as usize + 1] = cnt;
+                self.start[order[c * CHUNK + k] as usize + 1] = cnt;
             }
         }
         for i in 0..n {
@@ -327,27 +334,21 @@ impl NeighborList {
         self.list.clear();
         self.list.resize(self.start[n] as usize, 0);
         let (start, dst) = (&self.start, SharedMut(self.list.as_mut_ptr()));
-        chunks
-            .par_iter()
-            .enumerate()
-            .for_each(|(c, (counts, out))| {
-                let mut src = 0;
-                for (k, &cnt) in counts.iter().enumerate() {
-                    let i = order[c * crate::par::CHUNK + k] as usize;
-                    let at = start[i] as usize;
-                    for (m, &j) in out[src..src + cnt as usize].iter().enumerate() {
-                        // SAFETY: bead i's range start[i]..start[i+1] is written by this task only.
-                        unsafe { *dst.get(at + m) = j };
-                    }
-                    src += cnt as usize;
+        team_chunks(nchunks, |c| {
+            let (counts, out) = &chunks[c];
+            let mut src = 0;
+            for (k, &cnt) in counts.iter().enumerate() {
+                let i = order[c * CHUNK + k] as usize;
+                let at = start[i] as usize;
+                for (m, &j) in out[src..src + cnt as usize].iter().enumerate() {
+                    // SAFETY: bead i's range start[i]..start[i+1] is written by this task only.
+                    unsafe { *dst.get(at + m) = j };
                 }
-            });
+                src += cnt as usize;
+            }
+        });
         self.x_ref.resize(n, Vec3::ZERO);
-        self.x_ref
-            .par_iter_mut()
-            .with_min_len(crate::par::CHUNK)
-            .zip(x)
-            .for_each(|(r, p)| *r = *p);
+        team_fill(&mut self.x_ref, |i| x[i]);
         self.builds += 1;
     }
 

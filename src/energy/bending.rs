@@ -18,7 +18,7 @@ use super::dihedral::{hinge_geometry, HingeLanes, Lanes3, LANES};
 use super::plasticity::PlasticLaw;
 use super::stretching::{spring_force, spring_force_along};
 use super::{EnergyTerm, Fault, TriangleBarrier};
-use crate::par::{det_sum, SharedMut};
+use crate::par::{det_sum, weighted_share, SharedMut, Team};
 use crate::sheet::Topology;
 use crate::Vec3;
 use rayon::prelude::*;
@@ -189,12 +189,28 @@ impl Bending {
                 .map_or(0.0, |f| f.cutoff() * f.cutoff()),
         };
         let bad = AtomicUsize::new(usize::MAX);
-        for class in &topo.hinge_run_blocks.classes {
-            class.par_iter().for_each(|block| {
-                // SAFETY: blocks of a class share no bead, each hinge is in one block, and the
-                // caller gives exclusive access to the hinge state.
-                if let Some(h) = unsafe { ctx.block(block.clone()) } {
-                    bad.fetch_min(h, Ordering::Relaxed);
+        let team = Team::current();
+        for (class, hinges) in topo
+            .hinge_run_blocks
+            .classes
+            .iter()
+            .zip(&topo.hinge_blocks.classes)
+        {
+            // Each member takes a contiguous stretch of blocks holding about its share of the
+            // hinges (blocks are strips of rows: shorter towards the rim).
+            team.run(|member| {
+                let mine = weighted_share(
+                    class.len(),
+                    |k| hinges[..k].iter().map(|b| b.len() as u64).sum(),
+                    member,
+                    team.pieces(),
+                );
+                for block in &class[mine] {
+                    // SAFETY: blocks of a class share no bead, each hinge is in one block, and
+                    // the caller gives exclusive access to the hinge state.
+                    if let Some(h) = unsafe { ctx.block(block.clone()) } {
+                        bad.fetch_min(h, Ordering::Relaxed);
+                    }
                 }
             });
         }

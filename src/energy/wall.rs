@@ -3,7 +3,7 @@
 //! the beads' normal forces on the wall over its area, P = Σ(−U'(d)) / (4πR²) = −∂E_wall/∂V.
 
 use super::{EnergyTerm, Fault, WcaForm};
-use crate::par::{det_sum, SharedMut, CHUNK};
+use crate::par::{det_sum, share, SharedMut, Team, CHUNK};
 use crate::sheet::Topology;
 use crate::Vec3;
 use rayon::prelude::*;
@@ -82,10 +82,17 @@ impl Wall {
         } else {
             -1.0
         };
-        f.par_chunks_mut(CHUNK)
-            .zip(partial.par_iter_mut())
-            .enumerate()
-            .for_each(|(c, (fc, part))| {
+        let n = x.len();
+        assert_eq!(f.len(), n);
+        let chunks = n.div_ceil(CHUNK);
+        let (fs, ps) = (SharedMut(f.as_mut_ptr()), SharedMut(partial.as_mut_ptr()));
+        let team = Team::current();
+        team.run(|member| {
+            for c in share(chunks, member, team.pieces()) {
+                // SAFETY: chunk c belongs to this member only; f has n entries, the partials
+                // `chunks`.
+                let (fc, part) =
+                    unsafe { (fs.slice(c * CHUNK..((c + 1) * CHUNK).min(n)), ps.get(c)) };
                 let mut sum = 0.0;
                 for (k, fi) in fc.iter_mut().enumerate() {
                     let i = c * CHUNK + k;
@@ -109,7 +116,8 @@ impl Wall {
                     }
                 }
                 *part = sum;
-            });
+            }
+        });
         self.normal_force = partial.iter().sum();
         self.partial = partial;
         match bad.into_inner() {

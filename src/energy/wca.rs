@@ -5,15 +5,15 @@
 
 use super::{EnergyTerm, Fault};
 use crate::neighbor::NeighborList;
-use crate::par::det_sum;
+use crate::par::{det_sum, weighted_share, SharedMut, Team};
 use crate::sheet::Topology;
 use crate::Vec3;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering};
 
-/// Beads per task of the pair loop: small, because a crumpled sheet's contacts sit in a few
-/// places, and 1024-bead tasks left one of two threads idle for a third of the loop.
-const WCA_CHUNK: usize = 128;
+/// The cost of visiting a bead in the pair loop, besides its pairs, in pairs (for the split of
+/// the loop between threads).
+const BEAD_COST_IN_PAIRS: usize = 2;
 
 /// 2^(1/6), where the Lennard-Jones force vanishes (a constant: `powf` in a hot loop costs more
 /// than the rest of a triangle's barrier test).
@@ -97,17 +97,29 @@ impl Wca {
         let lim2 = (self.overlap_limit * form.sigma).powi(2);
         // Packed (bead, partner) of the first overlap found, u64::MAX if none.
         let bad = AtomicU64::new(u64::MAX);
-        // Pieces of at most four chunks: the work per bead is uneven in a crumpled ball (contacts
-        // gather in layers), and rayon's default split leaves pieces of up to an eighth of the
-        // beads to the thread that finishes last.
-        f.par_iter_mut()
-            .with_min_len(WCA_CHUNK)
-            .with_max_len(4 * WCA_CHUNK)
-            .enumerate()
-            .for_each(|(i, fi)| {
+        // Each member takes a contiguous stretch of beads holding about its share of the pairs
+        // (a crumpled ball's contacts gather in layers, so equal bead counts are unequal work);
+        // a bead costs about as much as two pairs besides its pairs.
+        let n = x.len();
+        assert_eq!(f.len(), n);
+        let fs = SharedMut(f.as_mut_ptr());
+        let nl = &self.nlist;
+        let team = Team::current();
+        team.run(|member| {
+            let beads = weighted_share(
+                n,
+                |k| (nl.offset(k) + BEAD_COST_IN_PAIRS * k) as u64,
+                member,
+                team.pieces(),
+            );
+            let first = beads.start;
+            // SAFETY: the members' stretches are disjoint and inside f.
+            let fc = unsafe { fs.slice(beads) };
+            for (k, fi) in fc.iter_mut().enumerate() {
+                let i = first + k;
                 let xi = x[i];
                 let mut acc = Vec3::ZERO;
-                for &j in self.nlist.neighbors(i) {
+                for &j in nl.neighbors(i) {
                     let d = xi - x[j as usize];
                     let r2 = d.length_squared();
                     if r2 < rc2 {
@@ -122,7 +134,8 @@ impl Wca {
                 } else {
                     *fi = acc;
                 }
-            });
+            }
+        });
         match bad.into_inner() {
             u64::MAX => Ok(()),
             p => {

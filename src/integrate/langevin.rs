@@ -50,7 +50,7 @@
 //! (seed, step, bead) and is uniform with the right variance, √12·U(−1/2, 1/2), as in LAMMPS'
 //! `fix langevin`: the second moments, which set temperatures, are those of Gaussian noise.
 
-use crate::par::CHUNK;
+use crate::par::{share, SharedMut, Team, CHUNK};
 use crate::rng::Noise;
 use crate::Vec3;
 use rayon::prelude::*;
@@ -133,14 +133,24 @@ impl Langevin {
         let u_scale = 1.0 / (b * dt * dt);
         let max2 = self.max_step * self.max_step;
         let max_step = self.max_step;
-        self.partial
-            .resize(x.len().div_ceil(CHUNK), Partial::default());
-        x.par_chunks_mut(CHUNK)
-            .zip(v.par_chunks_mut(CHUNK))
-            .zip(f.par_chunks(CHUNK))
-            .zip(self.partial.par_iter_mut())
-            .enumerate()
-            .for_each(|(c, (((xc, vc), fc), part))| {
+        let n = x.len();
+        assert!(v.len() == n && f.len() == n);
+        let chunks = n.div_ceil(CHUNK);
+        self.partial.resize(chunks, Partial::default());
+        let (xs, vs, ps) = (
+            SharedMut(x.as_mut_ptr()),
+            SharedMut(v.as_mut_ptr()),
+            SharedMut(self.partial.as_mut_ptr()),
+        );
+        let team = Team::current();
+        team.run(|member| {
+            for c in share(chunks, member, team.pieces()) {
+                let beads = c * CHUNK..((c + 1) * CHUNK).min(n);
+                // SAFETY: chunk c belongs to this member only; x, v and the partials have
+                // `n` and `chunks` entries.
+                let (xc, vc, part) =
+                    unsafe { (xs.slice(beads.clone()), vs.slice(beads.clone()), ps.get(c)) };
+                let fc = &f[beads];
                 let mut g = thermal.then(|| noise.at(step + 1, c * CHUNK));
                 let mut p = Partial::default();
                 for (k, ((xi, vi), fi)) in xc.iter_mut().zip(vc.iter_mut()).zip(fc).enumerate() {
@@ -179,7 +189,8 @@ impl Langevin {
                 }
                 p.u2 *= u_scale;
                 *part = p;
-            });
+            }
+        });
         self.half_step_kinetic = 0.5 * self.partial.iter().map(|p| p.u2).sum::<f64>();
         self.limited = self.partial.iter().map(|p| p.limited).sum();
         // q = γ·dt·Σ|Δx/dt|² − Σβ·Δx/dt.
