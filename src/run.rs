@@ -570,6 +570,39 @@ impl Simulation {
     }
 }
 
+/// Watches the displacement limit (`integrate::langevin`, module doc) across thermo rows. It is
+/// meant for rare violent events; when it acts on many beads in several intervals in a row, the
+/// time step is too large for the state (the run goes on, but its forces are no longer
+/// integrated): that is worth a warning, once per run.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct LimiterWatch {
+    streak: u32,
+    warned: bool,
+}
+
+impl LimiterWatch {
+    /// Intervals in a row that must exceed [`Self::FRACTION`] for the warning.
+    pub const INTERVALS: u32 = 3;
+    /// Limited bead-steps per bead-step of an interval above which it counts (at least 10).
+    pub const FRACTION: f64 = 1e-5;
+
+    /// Takes a thermo interval of `steps` steps of `beads` beads in which `limited` bead-steps
+    /// were slowed; true when this is the moment to warn.
+    pub fn observe(&mut self, limited: u64, steps: u64, beads: usize) -> bool {
+        let bound = (Self::FRACTION * steps as f64 * beads as f64).max(10.0);
+        if limited as f64 > bound {
+            self.streak += 1;
+        } else {
+            self.streak = 0;
+        }
+        if self.streak >= Self::INTERVALS && !self.warned {
+            self.warned = true;
+            return true;
+        }
+        false
+    }
+}
+
 /// What a finished run reports.
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary {
@@ -798,6 +831,8 @@ pub fn run(cfg: &Config, dir: &Path, resume: bool, opts: &RunOptions) -> Result<
     let mut last_ckpt = list_checkpoints(dir).last().cloned();
     let mut done =
         sim.pstate.phase == Phase::Finished || max_steps.is_some_and(|m| sim.sys.step >= m);
+    let mut limiter = LimiterWatch::default();
+    let mut last_row_step = sim.sys.step;
     while !done {
         let ev = match sim.step() {
             Ok(ev) => ev,
@@ -960,6 +995,28 @@ pub fn run(cfg: &Config, dir: &Path, resume: bool, opts: &RunOptions) -> Result<
                 row.r_wall, row.d1, row.p_star
             ));
             out.thermo.write(&row).map_err(io_err(out.thermo.path()))?;
+            if limiter.observe(row.limited, step - last_row_step, sim.sys.beads()) {
+                let l = sim.ledger;
+                bar.suspend(|| {
+                    warn!(
+                        step,
+                        d1 = row.d1,
+                        limited = row.limited,
+                        q_limit = l.q_limit,
+                        w_wall = l.w_wall,
+                        "the displacement limit has slowed many beads in each of the last {} \
+                         thermo intervals ({} bead-steps in the last): the time step is too \
+                         large for this state, and from here on the run's pressures and \
+                         energies are not those of the model; rerun with a smaller dynamics.dt \
+                         (now {:.4e}; `crumple info` shows the default, 0.25·dt_max), or resume \
+                         an earlier checkpoint with it",
+                        LimiterWatch::INTERVALS,
+                        row.limited,
+                        sim.integrator.dt
+                    )
+                });
+            }
+            last_row_step = step;
         }
         // A snapshot at the end of every pressure level: the density analysis works from them.
         if schedule.due(step, sim.d1()) || done || level_ended {
@@ -986,6 +1043,17 @@ pub fn run(cfg: &Config, dir: &Path, resume: bool, opts: &RunOptions) -> Result<
         p_star: sim.p_star(p),
     };
     info!(?summary, "finished");
+    let l = sim.ledger;
+    if l.q_limit > 0.01 * l.w_wall.abs() && l.w_wall.is_finite() && l.w_wall != 0.0 {
+        warn!(
+            q_limit = l.q_limit,
+            w_wall = l.w_wall,
+            "the displacement limit removed {:.1}% of the wall's work (thermo.csv q_limit): \
+             the energy balance does not close and the time step was too large for part of \
+             the run (thermo.csv column `limited` shows where)",
+            100.0 * l.q_limit / l.w_wall.abs()
+        );
+    }
     Ok(summary)
 }
 
@@ -1005,4 +1073,30 @@ fn progress_bar(enabled: bool, total: Option<u64>, pos: u64) -> indicatif::Progr
     bar.set_style(style);
     bar.set_position(pos);
     bar
+}
+
+#[cfg(test)]
+mod tests {
+    use super::LimiterWatch;
+
+    /// One violent event (a snap-through) is no warning; the limit acting interval after
+    /// interval is, once.
+    #[test]
+    fn the_limiter_warning_needs_a_streak_and_comes_once() {
+        let (steps, beads) = (1000, 62_143);
+        let many = 2_000; // > 1e-5 · 1000 · 62 143 = 621
+        let mut w = LimiterWatch::default();
+        assert!(!w.observe(many, steps, beads));
+        assert!(!w.observe(many, steps, beads));
+        assert!(!w.observe(0, steps, beads));
+        assert!(!w.observe(many, steps, beads));
+        assert!(!w.observe(many, steps, beads));
+        assert!(w.observe(many, steps, beads));
+        assert!(!w.observe(many, steps, beads));
+        // A few limited beads in a small sheet do not count (at least 10 per interval).
+        let mut w = LimiterWatch::default();
+        for _ in 0..10 {
+            assert!(!w.observe(9, 500, 300));
+        }
+    }
 }

@@ -190,18 +190,18 @@ impl Bending {
         };
         let bad = AtomicUsize::new(usize::MAX);
         let team = Team::current();
-        for (class, hinges) in topo
+        for (class, prefix) in topo
             .hinge_run_blocks
             .classes
             .iter()
-            .zip(&topo.hinge_blocks.classes)
+            .zip(&topo.hinge_block_prefix)
         {
             // Each member takes a contiguous stretch of blocks holding about its share of the
             // hinges (blocks are strips of rows: shorter towards the rim).
             team.run(|member| {
                 let mine = weighted_share(
                     class.len(),
-                    |k| hinges[..k].iter().map(|b| b.len() as u64).sum(),
+                    |k| prefix[k],
                     member,
                     team.pieces(),
                 );

@@ -23,7 +23,8 @@
 //! acts; it acts in violent snap-throughs (a thick sheet held in an axisymmetric cup by the wall
 //! releases ~10² energy units per bead at once), where it removes kinetic energy instead of
 //! letting stiff contacts blow the integration up. Every step reports how many beads it slowed
-//! (`thermo.csv` column `limited`), so no run is silently altered.
+//! (`thermo.csv` column `limited`), so no run is silently altered; a run whose limit acts
+//! interval after interval warns that its time step is too large (`run::LimiterWatch`).
 //!
 //! **Heat.** The velocity update factors into a kick, a friction-and-noise step and a kick:
 //! v½ = v + (dt/2)f, v′ = a·v½ + b·β, v_{n+1} = v′ + (dt/2)f′, and the positions move by

@@ -44,6 +44,9 @@ pub struct Topology {
     pub hinges: Vec<Hinge>,
     /// The blocks of `hinges`.
     pub hinge_blocks: Blocks,
+    /// Per class, the prefix sums of its blocks' hinge counts (`[c][k]`: the hinges of blocks
+    /// 0..k), by which a sweep divides a class's blocks between threads.
+    pub hinge_block_prefix: [Vec<u64>; 2],
     /// The order in which the bonded loop visits the hinges: each block of `hinge_blocks` as
     /// runs (see [`HingeRun`]; a hinge in no run of two or more is a run of one), in the order
     /// of their first bead b, so that a block still sweeps memory once.
@@ -189,6 +192,7 @@ impl Topology {
             triangles: triangles.into_iter().map(|t| t.0).collect(),
             triangle_blocks,
             hinges: hinges.into_iter().map(|h| h.0).collect(),
+            hinge_block_prefix: hinge_blocks.prefix_counts(),
             hinge_blocks,
             hinge_runs,
             hinge_run_blocks,
@@ -207,6 +211,7 @@ impl Topology {
             hinge_blocks: Blocks {
                 classes: [vec![0..1], Vec::new()],
             },
+            hinge_block_prefix: [vec![0, 1], vec![0]],
             hinge_runs: vec![HingeRun {
                 first: 0,
                 stride: 1,
@@ -251,6 +256,18 @@ pub struct Blocks {
 impl Blocks {
     pub fn count(&self) -> usize {
         self.classes[0].len() + self.classes[1].len()
+    }
+
+    /// Per class, the prefix sums of the blocks' lengths (`[c][k]`: the items of blocks 0..k).
+    pub fn prefix_counts(&self) -> [Vec<u64>; 2] {
+        self.classes.clone().map(|class| {
+            std::iter::once(0)
+                .chain(class.iter().scan(0u64, |sum, b| {
+                    *sum += b.len() as u64;
+                    Some(*sum)
+                }))
+                .collect()
+        })
     }
 }
 
