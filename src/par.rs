@@ -383,10 +383,10 @@ mod tests {
         assert_eq!(next, 50);
     }
 
-    /// Every member runs once per sweep, on distinct threads, many sweeps in a row; a busy team
-    /// (a sweep inside a sweep) runs the shares on the caller.
+    /// Every piece is computed once per sweep, many sweeps in a row, and after the workers have
+    /// gone to sleep; a busy team (a sweep inside a sweep) computes the pieces on the caller.
     #[test]
-    fn team_runs_every_member_once() {
+    fn team_computes_every_piece_once() {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(3)
             .build()
@@ -417,7 +417,7 @@ mod tests {
     }
 
     #[test]
-    fn a_panic_in_a_member_reaches_the_caller() {
+    fn a_panic_in_a_piece_reaches_the_caller() {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(2)
             .build()
@@ -425,7 +425,7 @@ mod tests {
         pool.install(|| {
             let team = Team::current();
             let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                team.run(|m| assert!(m != 1, "member 1 fails"));
+                team.run(|m| assert!(m != 1, "piece 1 fails"));
             }));
             assert!(r.is_err());
             // The team still works.

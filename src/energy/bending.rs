@@ -196,15 +196,10 @@ impl Bending {
             .iter()
             .zip(&topo.hinge_block_prefix)
         {
-            // Each member takes a contiguous stretch of blocks holding about its share of the
+            // Each piece is a contiguous stretch of blocks holding about its share of the
             // hinges (blocks are strips of rows: shorter towards the rim).
-            team.run(|member| {
-                let mine = weighted_share(
-                    class.len(),
-                    |k| prefix[k],
-                    member,
-                    team.pieces(),
-                );
+            team.run(|piece| {
+                let mine = weighted_share(class.len(), |k| prefix[k], piece, team.pieces());
                 for block in &class[mine] {
                     // SAFETY: blocks of a class share no bead, each hinge is in one block, and
                     // the caller gives exclusive access to the hinge state.

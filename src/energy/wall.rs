@@ -3,7 +3,7 @@
 //! the beads' normal forces on the wall over its area, P = Σ(−U'(d)) / (4πR²) = −∂E_wall/∂V.
 
 use super::{EnergyTerm, Fault, WcaForm};
-use crate::par::{det_sum, share, SharedMut, Team, CHUNK};
+use crate::par::{det_sum, team_chunks, SharedMut, CHUNK};
 use crate::sheet::Topology;
 use crate::Vec3;
 use rayon::prelude::*;
@@ -86,37 +86,33 @@ impl Wall {
         assert_eq!(f.len(), n);
         let chunks = n.div_ceil(CHUNK);
         let (fs, ps) = (SharedMut(f.as_mut_ptr()), SharedMut(partial.as_mut_ptr()));
-        let team = Team::current();
-        team.run(|member| {
-            for c in share(chunks, member, team.pieces()) {
-                // SAFETY: chunk c belongs to this member only; f has n entries, the partials
-                // `chunks`.
-                let (fc, part) =
-                    unsafe { (fs.slice(c * CHUNK..((c + 1) * CHUNK).min(n)), ps.get(c)) };
-                let mut sum = 0.0;
-                for (k, fi) in fc.iter_mut().enumerate() {
-                    let i = c * CHUNK + k;
-                    let r2 = x[i].length_squared();
-                    if r2 >= skip2 {
-                        let r = r2.sqrt();
-                        if r < me.radius {
-                            let (_, fn_) = me.eval(r);
-                            if fn_ != 0.0 {
-                                // Pushes toward the centre.
-                                *fi -= x[i] * (fn_ / r);
-                                sum += fn_;
-                            }
-                        } else {
-                            bad.fetch_min(i, Ordering::Relaxed);
+        team_chunks(chunks, |c| {
+            // SAFETY: chunk c belongs to this call only; f has n entries, the partials
+            // `chunks`.
+            let (fc, part) = unsafe { (fs.slice(c * CHUNK..((c + 1) * CHUNK).min(n)), ps.get(c)) };
+            let mut sum = 0.0;
+            for (k, fi) in fc.iter_mut().enumerate() {
+                let i = c * CHUNK + k;
+                let r2 = x[i].length_squared();
+                if r2 >= skip2 {
+                    let r = r2.sqrt();
+                    if r < me.radius {
+                        let (_, fn_) = me.eval(r);
+                        if fn_ != 0.0 {
+                            // Pushes toward the centre.
+                            *fi -= x[i] * (fn_ / r);
+                            sum += fn_;
                         }
-                    }
-                    if let Some((v, h)) = kick {
-                        // SAFETY: bead i belongs to this chunk only; v has f's length.
-                        unsafe { *v.get(i) += *fi * h };
+                    } else {
+                        bad.fetch_min(i, Ordering::Relaxed);
                     }
                 }
-                *part = sum;
+                if let Some((v, h)) = kick {
+                    // SAFETY: bead i belongs to this chunk only; v has f's length.
+                    unsafe { *v.get(i) += *fi * h };
+                }
             }
+            *part = sum;
         });
         self.normal_force = partial.iter().sum();
         self.partial = partial;

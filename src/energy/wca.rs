@@ -97,7 +97,7 @@ impl Wca {
         let lim2 = (self.overlap_limit * form.sigma).powi(2);
         // Packed (bead, partner) of the first overlap found, u64::MAX if none.
         let bad = AtomicU64::new(u64::MAX);
-        // Each member takes a contiguous stretch of beads holding about its share of the pairs
+        // Each piece is a contiguous stretch of beads holding about its share of the pairs
         // (a crumpled ball's contacts gather in layers, so equal bead counts are unequal work);
         // a bead costs about as much as two pairs besides its pairs.
         let n = x.len();
@@ -105,15 +105,15 @@ impl Wca {
         let fs = SharedMut(f.as_mut_ptr());
         let nl = &self.nlist;
         let team = Team::current();
-        team.run(|member| {
+        team.run(|piece| {
             let beads = weighted_share(
                 n,
                 |k| (nl.offset(k) + BEAD_COST_IN_PAIRS * k) as u64,
-                member,
+                piece,
                 team.pieces(),
             );
             let first = beads.start;
-            // SAFETY: the members' stretches are disjoint and inside f.
+            // SAFETY: the pieces' stretches are disjoint and inside f.
             let fc = unsafe { fs.slice(beads) };
             for (k, fi) in fc.iter_mut().enumerate() {
                 let i = first + k;

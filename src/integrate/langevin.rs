@@ -51,7 +51,7 @@
 //! (seed, step, bead) and is uniform with the right variance, √12·U(−1/2, 1/2), as in LAMMPS'
 //! `fix langevin`: the second moments, which set temperatures, are those of Gaussian noise.
 
-use crate::par::{share, SharedMut, Team, CHUNK};
+use crate::par::{team_chunks, SharedMut, CHUNK};
 use crate::rng::Noise;
 use crate::Vec3;
 use rayon::prelude::*;
@@ -143,54 +143,51 @@ impl Langevin {
             SharedMut(v.as_mut_ptr()),
             SharedMut(self.partial.as_mut_ptr()),
         );
-        let team = Team::current();
-        team.run(|member| {
-            for c in share(chunks, member, team.pieces()) {
-                let beads = c * CHUNK..((c + 1) * CHUNK).min(n);
-                // SAFETY: chunk c belongs to this member only; x, v and the partials have
-                // `n` and `chunks` entries.
-                let (xc, vc, part) =
-                    unsafe { (xs.slice(beads.clone()), vs.slice(beads.clone()), ps.get(c)) };
-                let fc = &f[beads];
-                let mut g = thermal.then(|| noise.at(step + 1, c * CHUNK));
-                let mut p = Partial::default();
-                for (k, ((xi, vi), fi)) in xc.iter_mut().zip(vc.iter_mut()).zip(fc).enumerate() {
-                    let beta = match g.as_mut() {
-                        Some(g) => {
-                            let [p, q, r] = g.next3();
-                            Vec3::new(p, q, r) * sigma
-                        }
-                        None => Vec3::ZERO,
-                    };
-                    let mut dx = (*vi * dt + *fi * (0.5 * dt * dt) + beta * (0.5 * dt)) * b;
-                    *vi = *vi * a + *fi * (0.5 * dt * a) + beta * b;
-                    let d2 = dx.length_squared();
-                    // The heat q = γ·dt·|v̄|² − β·v̄ with v̄ = Δx/dt (module doc), summed as
-                    // Σ|Δx|² and Σβ·Δx and scaled once per step.
-                    p.dx2 += d2;
-                    if thermal {
-                        p.beta_dx += beta.dot(dx);
+        team_chunks(chunks, |c| {
+            let beads = c * CHUNK..((c + 1) * CHUNK).min(n);
+            // SAFETY: chunk c belongs to this call only; x, v and the partials have
+            // `n` and `chunks` entries.
+            let (xc, vc, part) =
+                unsafe { (xs.slice(beads.clone()), vs.slice(beads.clone()), ps.get(c)) };
+            let fc = &f[beads];
+            let mut g = thermal.then(|| noise.at(step + 1, c * CHUNK));
+            let mut p = Partial::default();
+            for (k, ((xi, vi), fi)) in xc.iter_mut().zip(vc.iter_mut()).zip(fc).enumerate() {
+                let beta = match g.as_mut() {
+                    Some(g) => {
+                        let [p, q, r] = g.next3();
+                        Vec3::new(p, q, r) * sigma
                     }
-                    if d2 > max2 {
-                        let s = max_step / d2.sqrt();
-                        // The kinetic energy removed, less what the first kick gave for the
-                        // cut-off half of the displacement (module doc).
-                        p.limit_heat += 0.5 * (1.0 - s * s) * vi.length_squared()
-                            - 0.5 * (1.0 - s) * fi.dot(dx);
-                        dx *= s;
-                        *vi *= s;
-                        p.limited += 1;
-                    }
-                    *xi += dx;
-                    p.u2 += dx.length_squared();
-                    if let Some(xr) = x_ref {
-                        let i = c * CHUNK + k;
-                        p.moved2 = p.moved2.max((*xi - xr[i]).length_squared());
-                    }
+                    None => Vec3::ZERO,
+                };
+                let mut dx = (*vi * dt + *fi * (0.5 * dt * dt) + beta * (0.5 * dt)) * b;
+                *vi = *vi * a + *fi * (0.5 * dt * a) + beta * b;
+                let d2 = dx.length_squared();
+                // The heat q = γ·dt·|v̄|² − β·v̄ with v̄ = Δx/dt (module doc), summed as
+                // Σ|Δx|² and Σβ·Δx and scaled once per step.
+                p.dx2 += d2;
+                if thermal {
+                    p.beta_dx += beta.dot(dx);
                 }
-                p.u2 *= u_scale;
-                *part = p;
+                if d2 > max2 {
+                    let s = max_step / d2.sqrt();
+                    // The kinetic energy removed, less what the first kick gave for the
+                    // cut-off half of the displacement (module doc).
+                    p.limit_heat +=
+                        0.5 * (1.0 - s * s) * vi.length_squared() - 0.5 * (1.0 - s) * fi.dot(dx);
+                    dx *= s;
+                    *vi *= s;
+                    p.limited += 1;
+                }
+                *xi += dx;
+                p.u2 += dx.length_squared();
+                if let Some(xr) = x_ref {
+                    let i = c * CHUNK + k;
+                    p.moved2 = p.moved2.max((*xi - xr[i]).length_squared());
+                }
             }
+            p.u2 *= u_scale;
+            *part = p;
         });
         self.half_step_kinetic = 0.5 * self.partial.iter().map(|p| p.u2).sum::<f64>();
         self.limited = self.partial.iter().map(|p| p.limited).sum();
