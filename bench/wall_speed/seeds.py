@@ -1,0 +1,64 @@
+#!/usr/bin/env python3
+"""Summary of bench/wall_speed/seeds.sh: per wall speed, P* at equal D1 averaged over seeds.
+
+    python3 bench/wall_speed/seeds.py OUT_DIR [D1,D1,...]
+
+Runs are OUT_DIR/r{R0}_v{speed}_s{seed}/ (finished ones, marked .done). For each D1 (default
+0.03,0.05,0.07,0.1,0.14,0.2,0.3,0.4,0.48) and run, P* is the local least-squares estimate of
+bench/compare_runs.py (thermo rows within ±5% of D1). Prints, per speed and D1, the number of
+seeds, the geometric mean P* and the standard error of ln P* over seeds, and the ratio of the
+geometric mean to that of the slowest speed with its standard error (in units of the ratio).
+"""
+import collections
+import math
+import os
+import re
+import statistics
+import sys
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from compare_runs import p_star_at, thermo  # noqa: E402
+
+
+def main():
+    if len(sys.argv) < 2:
+        sys.exit(__doc__)
+    out = sys.argv[1]
+    d1s = [0.03, 0.05, 0.07, 0.1, 0.14, 0.2, 0.3, 0.4, 0.48]
+    if len(sys.argv) > 2:
+        d1s = [float(x) for x in sys.argv[2].split(",")]
+    runs = collections.defaultdict(list)
+    for name in sorted(os.listdir(out)):
+        m = re.fullmatch(r"r([\d.]+)_v([\d.]+)_s(\d+)", name)
+        if m and os.path.exists(os.path.join(out, name, ".done")):
+            runs[float(m.group(2))].append(thermo(os.path.join(out, name)))
+    if not runs:
+        sys.exit(f"no finished runs in {out}")
+    speeds = sorted(runs, reverse=True)
+    slow = speeds[-1]
+
+    def stats(speed, d1):
+        logs = [math.log(p) for _, p in (p_star_at(t, d1, 0.05) for t in runs[speed]) if p]
+        if not logs:
+            return 0, None, None
+        se = statistics.stdev(logs) / math.sqrt(len(logs)) if len(logs) > 1 else float("nan")
+        return len(logs), statistics.fmean(logs), se
+
+    print("speed,d1,seeds,p_star_geomean,se_ln_p,ratio_to_slowest,ratio_se")
+    for v in speeds:
+        for d in d1s:
+            n, m, se = stats(v, d)
+            if m is None:
+                print(f"{v},{d},0,,,,")
+                continue
+            ns, ms, ses = stats(slow, d)
+            ratio, rse = "", ""
+            if ms is not None:
+                r = math.exp(m - ms)
+                e = math.sqrt((se if n > 1 else 0) ** 2 + (ses if ns > 1 else 0) ** 2)
+                ratio, rse = f"{r:.3f}", f"{r * e:.3f}"
+            print(f"{v},{d},{n},{math.exp(m):.4g},{se:.3f},{ratio},{rse}")
+
+
+if __name__ == "__main__":
+    main()
