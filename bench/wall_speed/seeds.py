@@ -1,13 +1,14 @@
 #!/usr/bin/env python3
 """Summary of bench/wall_speed/seeds.sh: per wall speed, P* at equal D1 averaged over seeds.
 
-    python3 bench/wall_speed/seeds.py OUT_DIR [D1,D1,...]
+    python3 bench/wall_speed/seeds.py OUT_DIR [D1,D1,...] [REFERENCE_SPEED]
 
 Runs are OUT_DIR/r{R0}_v{speed}_s{seed}/ (finished ones, marked .done). For each D1 (default
 0.03,0.05,0.07,0.1,0.14,0.2,0.3,0.4,0.48) and run, P* is the local least-squares estimate of
 bench/compare_runs.py (thermo rows within ±5% of D1). Prints, per speed and D1, the number of
 seeds, the geometric mean P* and the standard error of ln P* over seeds, and the ratio of the
-geometric mean to that of the slowest speed with its standard error (in units of the ratio).
+geometric mean to that of the reference speed (default the slowest) with its standard error (in
+units of the ratio).
 """
 import collections
 import math
@@ -25,7 +26,7 @@ def main():
         sys.exit(__doc__)
     out = sys.argv[1]
     d1s = [0.03, 0.05, 0.07, 0.1, 0.14, 0.2, 0.3, 0.4, 0.48]
-    if len(sys.argv) > 2:
+    if len(sys.argv) > 2 and sys.argv[2]:
         d1s = [float(x) for x in sys.argv[2].split(",")]
     runs = collections.defaultdict(list)
     for name in sorted(os.listdir(out)):
@@ -35,7 +36,7 @@ def main():
     if not runs:
         sys.exit(f"no finished runs in {out}")
     speeds = sorted(runs, reverse=True)
-    slow = speeds[-1]
+    slow = float(sys.argv[3]) if len(sys.argv) > 3 else speeds[-1]
 
     def stats(speed, d1):
         logs = [math.log(p) for _, p in (p_star_at(t, d1, 0.05) for t in runs[speed]) if p]
@@ -44,7 +45,7 @@ def main():
         se = statistics.stdev(logs) / math.sqrt(len(logs)) if len(logs) > 1 else float("nan")
         return len(logs), statistics.fmean(logs), se
 
-    print("speed,d1,seeds,p_star_geomean,se_ln_p,ratio_to_slowest,ratio_se")
+    print("speed,d1,seeds,p_star_geomean,se_ln_p,ratio_to_reference,ratio_se")
     for v in speeds:
         for d in d1s:
             n, m, se = stats(v, d)
