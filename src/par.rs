@@ -78,9 +78,9 @@ impl<T> SharedMut<T> {
     }
 }
 
-/// How long an idle team worker spins before it sleeps. Longer than the gaps between the sweeps
-/// of a step (a few microseconds), shorter than a neighbour rebuild, which runs on rayon and
-/// would otherwise share its core with a spinning worker.
+/// How long an idle team worker spins before it sleeps: longer than the gaps between the sweeps
+/// of a step (a few microseconds), short enough that a worker does not hold a core for long
+/// through the serial work between steps (output, checkpoints) or work on rayon.
 pub const SPIN: Duration = Duration::from_micros(200);
 
 /// The share `t` of `nt` of the items `0..n`: contiguous, in order, as equal as integers allow.
@@ -94,8 +94,9 @@ pub fn share(n: usize, t: usize, nt: usize) -> Range<usize> {
 pub fn weighted_share(n: usize, cum: impl Fn(usize) -> u64, t: usize, nt: usize) -> Range<usize> {
     let total = cum(n) as u128;
     let cut = |k: usize| -> usize {
-        if k == 0 || k == nt {
-            return if k == 0 { 0 } else { n };
+        // The last share ends at n even when the last items cost nothing.
+        if k == nt {
+            return n;
         }
         let goal = (total * k as u128 / nt as u128) as u64;
         // The first k with cum(k) ≥ goal.
@@ -340,18 +341,19 @@ fn worker(s: &'static Shared, member: usize) {
 mod tests {
     use super::*;
 
+    fn pool(threads: usize) -> rayon::ThreadPool {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+    }
+
     #[test]
     fn det_sum_is_thread_count_independent() {
         let f = |i: usize| ((i as f64) * 0.37).sin() * 1e-3 + 1.0 / (1.0 + i as f64);
         let n = 10 * CHUNK + 17;
-        let one = rayon::ThreadPoolBuilder::new()
-            .num_threads(1)
-            .build()
-            .unwrap();
-        let two = rayon::ThreadPoolBuilder::new()
-            .num_threads(2)
-            .build()
-            .unwrap();
+        let one = pool(1);
+        let two = pool(2);
         let a = one.install(|| det_sum(n, f));
         let b = two.install(|| det_sum(n, f));
         assert_eq!(a.to_bits(), b.to_bits());
@@ -387,10 +389,7 @@ mod tests {
     /// gone to sleep; a busy team (a sweep inside a sweep) computes the pieces on the caller.
     #[test]
     fn team_computes_every_piece_once() {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(3)
-            .build()
-            .unwrap();
+        let pool = pool(3);
         pool.install(|| {
             let team = Team::current();
             assert_eq!(team.pieces(), 3 * PIECES_PER_THREAD);
@@ -418,10 +417,7 @@ mod tests {
 
     #[test]
     fn a_panic_in_a_piece_reaches_the_caller() {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(2)
-            .build()
-            .unwrap();
+        let pool = pool(2);
         pool.install(|| {
             let team = Team::current();
             let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {

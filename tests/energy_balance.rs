@@ -38,6 +38,27 @@ impl Balance {
     }
 }
 
+impl std::fmt::Display for Balance {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "w_wall = {:.6e}, Δe_total = {:.6e}, q_bath = {:.6e} (friction alone {:.6e}), q_limit = {:.3e}, q_plastic = {:.6e}, mismatch = {:.3e} ({:.2e} of w_wall",
+            self.w_wall,
+            self.de,
+            self.q_bath,
+            self.friction,
+            self.q_limit,
+            self.q_plastic,
+            self.mismatch(),
+            self.mismatch() / self.w_wall
+        )?;
+        if self.q_limit > 0.0 {
+            write!(f, ", {:.2e} of q_limit", self.mismatch() / self.q_limit)?;
+        }
+        write!(f, "), limited = {}", self.limited)
+    }
+}
+
 fn total_energy(sim: &Simulation) -> f64 {
     sim.energies().potential() + sim.sys.kinetic_energy()
 }
@@ -85,10 +106,7 @@ fn work_balances_energy_and_heat_at_zero_temperature() {
     let b2 = run_for(&cfg, 0.5, t);
     let b4 = run_for(&cfg, 0.25, t);
     for (name, b) in [("dt", &b1), ("dt/2", &b2), ("dt/4", &b4)] {
-        eprintln!(
-            "T = 0, {name}: w_wall = {:.6e}, Δe_total = {:.6e}, q_bath = {:.6e}, q_limit = {:.3e}, mismatch = {:.3e} ({:.2e} of w_wall), limited = {}",
-            b.w_wall, b.de, b.q_bath, b.q_limit, b.mismatch(), b.mismatch() / b.w_wall, b.limited
-        );
+        eprintln!("T = 0, {name}: {b}");
         assert_eq!(b.limited, 0, "{name}: the displacement limit acted");
         assert!(
             b.q_bath > 0.1 * b.w_wall,
@@ -122,10 +140,7 @@ fn work_balances_energy_and_heat_at_finite_temperature() {
     let mut mismatches = Vec::new();
     for (name, f) in [("dt", 1.0), ("dt/2", 0.5)] {
         let b = run_for(&cfg, f, t);
-        eprintln!(
-            "T = 0.5, {name}: w_wall = {:.6e}, Δe_total = {:.6e}, q_bath = {:.6e} (friction alone {:.6e}), q_limit = {:.3e}, mismatch = {:.3e} ({:.2e} of w_wall), limited = {}",
-            b.w_wall, b.de, b.q_bath, b.friction, b.q_limit, b.mismatch(), b.mismatch() / b.w_wall, b.limited
-        );
+        eprintln!("T = 0.5, {name}: {b}");
         assert_eq!(b.limited, 0, "{name}: the displacement limit acted");
         assert!(
             b.friction - b.q_bath > 0.5 * b.q_bath,
@@ -157,10 +172,7 @@ fn limited_steps_are_accounted() {
     let cfg = config("max_step = 0.004\n");
     let dt = cfg.dynamics.dt.unwrap();
     let b = run_for(&cfg, 1.0, 5000.0 * dt);
-    eprintln!(
-        "max_step = 0.004: w_wall = {:.6e}, Δe_total = {:.6e}, q_bath = {:.6e}, q_limit = {:.3e}, mismatch = {:.3e} ({:.2e} of q_limit), limited = {}",
-        b.w_wall, b.de, b.q_bath, b.q_limit, b.mismatch(), b.mismatch() / b.q_limit, b.limited
-    );
+    eprintln!("max_step = 0.004: {b}");
     assert!(b.limited > 1000, "the limit hardly acted: {}", b.limited);
     assert!(b.q_limit > 0.01 * b.w_wall, "q_limit = {:e}", b.q_limit);
     assert!(
@@ -305,10 +317,7 @@ fn plastic_work_closes_the_balance() {
     let cfg = config_with("plastic = true", "");
     let dt = cfg.dynamics.dt.unwrap();
     let b = run_for(&cfg, 1.0, 5000.0 * dt);
-    eprintln!(
-        "plastic: w_wall = {:.6e}, Δe_total = {:.6e}, q_bath = {:.6e}, q_plastic = {:.6e}, mismatch = {:.3e} ({:.2e} of w_wall), limited = {}",
-        b.w_wall, b.de, b.q_bath, b.q_plastic, b.mismatch(), b.mismatch() / b.w_wall, b.limited
-    );
+    eprintln!("plastic: {b}");
     assert_eq!(b.limited, 0, "the displacement limit acted");
     assert!(
         b.q_plastic > 0.02 * b.w_wall,
