@@ -195,6 +195,14 @@ pub struct DynamicsConfig {
     pub bend_deg: Option<f64>,
     /// Largest displacement of a bead in one step (default 0.05; 0 switches the limit off).
     pub max_step: Option<f64>,
+    /// Let dt follow the stiffest bead (`integrate::step_size`): dt = min(`dt`, θ/√λ(t)), λ(t)
+    /// the sheet's stiffest mode plus the stiffest bead's contacts, θ = `adaptive_omega_dt`.
+    /// With it, `dt` is the largest step (default 0.5·dt_max). Default false.
+    pub adaptive_dt: Option<bool>,
+    /// Steps between two updates of the adaptive dt (default 20).
+    pub adaptive_every: Option<u64>,
+    /// The adaptive dt's target ω_max·dt (default 1.2; Verlet is unstable from 2).
+    pub adaptive_omega_dt: Option<f64>,
 }
 
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -257,6 +265,18 @@ pub fn default_epsilon(m: &Moduli, sigma: f64) -> f64 {
 /// are stiffer than the flat sheet (compressed WCA contacts, thin triangles in sharp folds): at
 /// 0.5 runs crash near D1 ≈ 0.35, at 0.25 they reach D1 = 0.5 (docs/robustness.md).
 pub const DEFAULT_DT_FRACTION: f64 = 0.25;
+
+/// Default largest step of an adaptive dt, as a fraction of dt_max: the flat sheet runs at it,
+/// denser states below it (docs/robustness.md, "The adaptive time step").
+pub const ADAPTIVE_DT_CEILING_FRACTION: f64 = 0.5;
+
+/// Default steps between two updates of the adaptive dt.
+pub const DEFAULT_ADAPTIVE_EVERY: u64 = 20;
+
+/// Default target ω_max·dt of the adaptive dt: at 0.25·dt_max the paper-size run reaches
+/// ω_max·dt ≈ 1.30 at D1 = 0.5 and stays stable; at 0.5·dt_max it went unstable from D1 ≈ 0.34,
+/// past ω_max·dt = 1.72 at D1 = 0.29 (docs/robustness.md).
+pub const DEFAULT_ADAPTIVE_OMEGA_DT: f64 = 1.2;
 
 /// Default damping rate Γ of the pressure-controlled wall, in units of the inverse sound-crossing
 /// time √k/R0 of the disc: Γ = 2√k/R0 (see [`default_wall_damping`]).
@@ -622,9 +642,46 @@ impl Config {
                 }
                 dt
             }
+            None if d.adaptive_dt == Some(true) => ADAPTIVE_DT_CEILING_FRACTION * dt_max,
             None => DEFAULT_DT_FRACTION * dt_max,
         };
         d.dt = Some(dt);
+        if d.adaptive_dt == Some(true) {
+            let every = d.adaptive_every.unwrap_or(DEFAULT_ADAPTIVE_EVERY);
+            if !(1..=1_000_000).contains(&every) {
+                return Err(bad(
+                    "dynamics.adaptive_every",
+                    every,
+                    "must lie in [1, 1000000] (steps between two updates of the adaptive dt)",
+                ));
+            }
+            d.adaptive_every = Some(every);
+            let w = d.adaptive_omega_dt.unwrap_or(DEFAULT_ADAPTIVE_OMEGA_DT);
+            if !(w > 0.0 && w < 2.0) {
+                return Err(bad(
+                    "dynamics.adaptive_omega_dt",
+                    w,
+                    "must lie in (0, 2): the target ω_max·dt of the stiffest bead (Verlet is unstable from 2; default 1.2)",
+                ));
+            }
+            d.adaptive_omega_dt = Some(w);
+        } else {
+            // Off is the absence of the keys, so that the physics hash of a config that never
+            // mentions them is what it was before they existed (checkpoints stay resumable).
+            for (key, given) in [
+                ("dynamics.adaptive_every", d.adaptive_every.is_some()),
+                ("dynamics.adaptive_omega_dt", d.adaptive_omega_dt.is_some()),
+            ] {
+                if given {
+                    return Err(bad(
+                        key,
+                        "given",
+                        "only applies with dynamics.adaptive_dt = true",
+                    ));
+                }
+            }
+            d.adaptive_dt = None;
+        }
         let speed = c.wall.speed.unwrap();
         if speed * dt > 0.01 * sw {
             return Err(bad("wall.speed", speed, format!("must be ≤ {:.4}: the wall may move at most 1% of its σ_w = {sw} per step (dt = {dt:.5})", 0.01 * sw / dt)));

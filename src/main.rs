@@ -284,6 +284,9 @@ fn command(command: Command) -> Result<String> {
                     i.epsilon, i.wall_epsilon
                 );
                 let _ = writeln!(text, "dt = {:.6}  stability estimate dt_max = {:.6} (flat-sheet springs alone: 2/sqrt(6k) = {:.6})", i.dt, i.dt_max, i.dt_max_flat_springs);
+                if let Some((every, omega_dt)) = i.adaptive {
+                    let _ = writeln!(text, "adaptive dt: at most {:.6}, every {every} steps min(dt, {omega_dt}/sqrt(lambda)) with lambda the sheet's 6k plus the stiffest bead's contacts", i.dt);
+                }
                 let _ = writeln!(
                     text,
                     "wall: R_start = {:.4} (D1 = {:.3e})  stop radius = {}",

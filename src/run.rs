@@ -7,7 +7,7 @@ use crate::energy::{
     Bending, Clock, Energies, Fault, Model, Stretching, TriangleBarrier, Wall, Wca, WcaForm,
 };
 use crate::integrate::protocol::WallFault;
-use crate::integrate::{Langevin, Phase, Protocol, ProtocolState, StepEvent};
+use crate::integrate::{Langevin, Phase, Protocol, ProtocolState, SimClock, StepEvent, StepSize};
 use crate::io::state::{Kind, SavedState, StateError};
 use crate::io::thermo::{
     truncate_after, upgrade_header, HoldRow, LevelRow, Table, ThermoRow, THERMO_COLUMNS,
@@ -131,6 +131,10 @@ pub struct Simulation {
     window_limited: u64,
     /// Work and heat since step 0.
     pub ledger: EnergyLedger,
+    /// The time and the current time step.
+    pub clock: SimClock,
+    /// The adaptive step's rule, when dt is not fixed.
+    pub step_size: Option<StepSize>,
     hash: [u8; 32],
 }
 
@@ -147,6 +151,8 @@ pub struct Info {
     pub dt: f64,
     pub dt_max: f64,
     pub dt_max_flat_springs: f64,
+    /// With an adaptive dt: (steps between updates, target ω_max·dt); `dt` is then the largest.
+    pub adaptive: Option<(u64, f64)>,
     pub epsilon: f64,
     pub wall_epsilon: f64,
     pub r_start: f64,
@@ -205,6 +211,7 @@ pub fn describe(cfg: &Config) -> Info {
             barrier_form(cfg).map(|f| (f.epsilon, f.sigma)),
         ),
         dt_max_flat_springs: moduli.dt_max(),
+        adaptive: StepSize::from_config(cfg).map(|s| (s.every, s.omega_dt)),
         epsilon: cfg.self_avoidance.epsilon.unwrap(),
         wall_epsilon: cfg.wall.epsilon.unwrap(),
         r_start,
@@ -287,6 +294,8 @@ impl Simulation {
         let protocol = Protocol::from_config(&cfg);
         let pstate = protocol.initial(cfg.wall.r_start.unwrap());
         let hash = cfg.physics_hash();
+        let clock = SimClock::fixed(d.dt.unwrap());
+        let step_size = StepSize::from_config(&cfg);
         let mut sim = Simulation {
             cfg,
             sys,
@@ -297,9 +306,12 @@ impl Simulation {
             window_n: 0,
             window_limited: 0,
             ledger: EnergyLedger::default(),
+            clock,
+            step_size,
             hash,
         };
         sim.sys.refresh_forces().map_err(|f| sim.diverged(f))?;
+        sim.adapt_dt();
         Ok(sim)
     }
 
@@ -359,6 +371,11 @@ impl Simulation {
         sim.window_n = saved.window_n;
         sim.window_limited = saved.window_limited;
         sim.ledger = saved.ledger;
+        sim.clock = saved
+            .clock
+            .unwrap_or(SimClock::fixed(sim.cfg.dynamics.dt.unwrap()));
+        sim.integrator.dt = sim.clock.dt;
+        sim.protocol.dt = sim.clock.dt;
         sim.sys.model.wall.radius = sim.pstate.radius;
         sim.sys.refresh_forces().map_err(|f| sim.diverged(f))?;
         Ok(sim)
@@ -374,6 +391,7 @@ impl Simulation {
             window_n: self.window_n,
             window_limited: self.window_limited,
             ledger: self.ledger,
+            clock: Some(self.clock),
             x: self.sys.x.clone(),
             v: self.sys.v.clone(),
             theta_p: self.sys.model.bending.theta_p.clone(),
@@ -382,7 +400,25 @@ impl Simulation {
     }
 
     pub fn time(&self) -> f64 {
-        self.sys.step as f64 * self.integrator.dt
+        self.clock.time(self.sys.step)
+    }
+
+    /// The time step from the current step on.
+    pub fn set_dt(&mut self, dt: f64) {
+        self.integrator.dt = dt;
+        self.protocol.dt = dt;
+        self.clock.set_dt(self.sys.step, dt);
+    }
+
+    /// With an adaptive dt, the step for the current state at the steps it is due.
+    fn adapt_dt(&mut self) {
+        if let Some(ss) = self.step_size {
+            if ss.due(self.sys.step) {
+                let s = &self.sys;
+                let dt = ss.dt_of(&s.model, &s.x, &s.v, &s.f);
+                self.set_dt(dt);
+            }
+        }
     }
 
     pub fn d1(&self) -> f64 {
@@ -407,6 +443,7 @@ impl Simulation {
         } else {
             0.0
         };
+        self.adapt_dt();
         let s = &mut self.sys;
         // The wall's radius and total normal force at the start of the step (for the work).
         let (r_before, force_before) = (self.pstate.radius, s.model.wall.normal_force);
@@ -486,6 +523,7 @@ impl Simulation {
             q_bath: self.ledger.q_bath,
             q_limit: self.ledger.q_limit,
             q_plastic: self.sys.model.bending.plastic_work(),
+            dt: self.clock.dt,
         }
     }
 
@@ -1026,6 +1064,13 @@ pub fn run(cfg: &Config, dir: &Path, resume: bool, opts: &RunOptions) -> Result<
             last_ckpt = Some(checkpoint(&sim, &mut out, keep)?);
         }
         if step % 64 == 0 {
+            // An adaptive dt changes the steps left: the bar follows (speed mode; pressure
+            // levels count steps).
+            if sim.step_size.is_some() && sim.protocol.pressure.is_none() {
+                if let Some(rest) = sim.protocol.estimated_steps(sim.pstate.radius) {
+                    bar.set_length(step + rest);
+                }
+            }
             bar.set_position(step);
         }
     }

@@ -32,9 +32,22 @@ fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_crumple"))
 }
 
+/// The same run with the adaptive time step, updated every 7 steps (so that checkpoints, every
+/// 1000, fall between updates and must carry the current dt).
+fn adaptive_config() -> String {
+    CONFIG.replace(
+        "seed = 3\n",
+        "seed = 3\nadaptive_dt = true\nadaptive_every = 7\n",
+    )
+}
+
 fn write_config(dir: &Path) -> PathBuf {
+    write_config_text(dir, CONFIG)
+}
+
+fn write_config_text(dir: &Path, text: &str) -> PathBuf {
     let p = dir.join("config.toml");
-    std::fs::write(&p, CONFIG).unwrap();
+    std::fs::write(&p, text).unwrap();
     p
 }
 
@@ -127,17 +140,59 @@ fn one_and_two_threads_give_identical_files() {
 #[test]
 fn killed_and_resumed_runs_match_the_uninterrupted_run() {
     let tmp = tempfile::tempdir().unwrap();
-    let cfg = write_config(tmp.path());
-    let whole = tmp.path().join("whole");
+    killed_and_resumed_match(&write_config(tmp.path()), tmp.path());
+}
+
+/// With the adaptive dt: 1 and 2 threads, and killed and resumed runs, give the same files; the
+/// step starts at its ceiling on the flat sheet and falls as the ball is pressed.
+#[test]
+fn adaptive_dt_runs_are_reproducible_and_follow_the_contacts() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg_file = write_config_text(tmp.path(), &adaptive_config());
+    run(&cfg_file, &tmp.path().join("t1"), 1);
+    run(&cfg_file, &tmp.path().join("t2"), 2);
+    assert_same(&tmp.path().join("t1"), &tmp.path().join("t2"));
+    let thermo = std::fs::read_to_string(tmp.path().join("t1/thermo.csv")).unwrap();
+    let col = |name: &str| {
+        let mut lines = thermo.lines();
+        let k = lines
+            .next()
+            .unwrap()
+            .split(',')
+            .position(|c| c == name)
+            .unwrap();
+        lines
+            .map(|l| l.split(',').nth(k).unwrap().parse::<f64>().unwrap())
+            .collect::<Vec<_>>()
+    };
+    let (dt, time, step) = (col("dt"), col("time"), col("step"));
+    let resolved = std::fs::read_to_string(tmp.path().join("t1/config.toml")).unwrap();
+    let cfg = crumple::config::Config::from_toml(&resolved).unwrap();
+    let ceiling = cfg.dynamics.dt.unwrap();
+    assert_eq!(dt[0], ceiling, "the flat sheet runs at the ceiling");
+    assert!(dt.iter().all(|&d| d > 0.0 && d <= ceiling));
+    let last = *dt.last().unwrap();
+    assert!(last < 0.8 * ceiling, "dt at D1 = 0.3: {last} of {ceiling}");
+    // The clock adds the steps up: between rows the time grows by at most ceiling per step.
+    for k in 1..dt.len() {
+        let (dtime, dsteps) = (time[k] - time[k - 1], step[k] - step[k - 1]);
+        assert!(dtime > 0.0 && dtime <= ceiling * dsteps * (1.0 + 1e-12));
+    }
+    killed_and_resumed_match(&cfg_file, &tmp.path().join("kill"));
+}
+
+fn killed_and_resumed_match(cfg: &Path, tmp: &Path) {
+    std::fs::create_dir_all(tmp).unwrap();
+    let whole = tmp.join("whole");
     let t0 = std::time::Instant::now();
-    run(&cfg, &whole, 2);
+    run(cfg, &whole, 2);
     let full = t0.elapsed();
 
-    let cut = tmp.path().join("cut");
+    let cut = tmp.join("cut");
     // Kill at several fractions of the run's length; resume each time.
     let kills = common::run_killed_and_resumed(
         env!("CARGO_BIN_EXE_crumple"),
-        &cfg,
+        cfg,
         &cut,
         full,
         &[0.15, 0.4, 0.7],

@@ -3,12 +3,13 @@
 
     python3 bench/wall_speed/seeds.py OUT_DIR [D1,D1,...] [REFERENCE_SPEED]
 
-Runs are OUT_DIR/r{R0}_v{speed}_s{seed}/ (finished ones, marked .done). For each D1 (default
+Runs are OUT_DIR/r{R0}_v{speed}_s{seed}{tag}/ (finished ones, marked .done; a tag such as
+`_adaptive` makes a series of its own, labelled `{speed}{tag}`). For each D1 (default
 0.03,0.05,0.07,0.1,0.14,0.2,0.3,0.4,0.48) and run, P* is the local least-squares estimate of
 bench/compare_runs.py (thermo rows within ±5% of D1). Prints, per speed and D1, the number of
 seeds, the geometric mean P* and the standard error of ln P* over seeds, and the ratio of the
-geometric mean to that of the reference speed (default the slowest) with its standard error (in
-units of the ratio).
+geometric mean to that of the reference series (a label such as 0.03 or 0.03_adaptive; default
+the slowest untagged speed) with its standard error (in units of the ratio).
 """
 import collections
 import math
@@ -30,13 +31,19 @@ def main():
         d1s = [float(x) for x in sys.argv[2].split(",")]
     runs = collections.defaultdict(list)
     for name in sorted(os.listdir(out)):
-        m = re.fullmatch(r"r([\d.]+)_v([\d.]+)_s(\d+)", name)
+        m = re.fullmatch(r"r([\d.]+)_v([\d.]+)_s(\d+)(\w*)", name)
         if m and os.path.exists(os.path.join(out, name, ".done")):
-            runs[float(m.group(2))].append(thermo(os.path.join(out, name)))
+            runs[(float(m.group(2)), m.group(4))].append(thermo(os.path.join(out, name)))
     if not runs:
         sys.exit(f"no finished runs in {out}")
-    speeds = sorted(runs, reverse=True)
-    slow = float(sys.argv[3]) if len(sys.argv) > 3 else speeds[-1]
+    speeds = sorted(runs, key=lambda k: (-k[0], k[1]))
+    label = lambda k: f"{k[0]:g}{k[1]}"  # noqa: E731
+    if len(sys.argv) > 3:
+        slow = next((k for k in speeds if label(k) == sys.argv[3]), None)
+        if slow is None:
+            sys.exit(f"no series {sys.argv[3]}; have {', '.join(label(k) for k in speeds)}")
+    else:
+        slow = [k for k in speeds if not k[1]][-1]
 
     def stats(speed, d1):
         logs = [math.log(p) for _, p in (p_star_at(t, d1, 0.05) for t in runs[speed]) if p]
@@ -50,7 +57,7 @@ def main():
         for d in d1s:
             n, m, se = stats(v, d)
             if m is None:
-                print(f"{v},{d},0,,,,")
+                print(f"{label(v)},{d},0,,,,")
                 continue
             ns, ms, ses = stats(slow, d)
             ratio, rse = "", ""
@@ -58,7 +65,7 @@ def main():
                 r = math.exp(m - ms)
                 e = math.sqrt((se if n > 1 else 0) ** 2 + (ses if ns > 1 else 0) ** 2)
                 ratio, rse = f"{r:.3f}", f"{r * e:.3f}"
-            print(f"{v},{d},{n},{math.exp(m):.4g},{se:.3f},{ratio},{rse}")
+            print(f"{label(v)},{d},{n},{math.exp(m):.4g},{se:.3f},{ratio},{rse}")
 
 
 if __name__ == "__main__":

@@ -4,18 +4,20 @@
 # standard error over the seeds, as ratios to the slowest speed (bench/wall_speed/seeds.py).
 #   R0=60 SPEEDS="0.1 0.03" SEEDS="1 2 3" bench/wall_speed/seeds.sh [OUT_DIR]
 # (default runs/wall_speed_seeds; R0 = 60 costs ~3 CPU-minutes per seed at 0.1, ~10 at 0.03).
+# DYNAMICS="adaptive_dt = true" TAG=_adaptive adds lines to [dynamics] and a suffix to the names.
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(cd "$here/../.." && pwd)
 out=${1:-$root/runs/wall_speed_seeds}
 R0=${R0:-60}; SPEEDS=${SPEEDS:-"0.1 0.03"}; SEEDS=${SEEDS:-"1 2 3"}; JOBS=${JOBS:-2}
+DYNAMICS=${DYNAMICS:-}; TAG=${TAG:-}
 cargo build --release --manifest-path "$root/Cargo.toml" >/dev/null
 bin=$root/target/release/crumple
 mkdir -p "$out"
 jobs=()
 for v in $SPEEDS; do
   for s in $SEEDS; do
-    name="r${R0}_v${v}_s${s}"
+    name="r${R0}_v${v}_s${s}${TAG}"
     cat > "$out/$name.toml" <<TOML
 [sheet]
 r0 = $R0
@@ -25,6 +27,7 @@ k_bend = 1000.0
 speed = $v
 [dynamics]
 seed = $s
+$DYNAMICS
 [stop]
 d1 = 0.5
 [output]

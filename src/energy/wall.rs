@@ -45,6 +45,20 @@ impl Wall {
         }
     }
 
+    /// The norm of the wall's 3×3 Hessian block at a bead at distance r from the centre,
+    /// max(|U''(d)|, |U'(d)|/r) with d = R − r (zero outside the cut-off), for the time-step
+    /// bound (`integrate::step_size`).
+    #[inline]
+    pub fn bead_curvature(&self, r: f64) -> f64 {
+        let d = self.radius - r;
+        if d < self.form.cutoff() && d > 0.0 {
+            let (upp, up_over_d) = self.form.second_derivatives(d * d);
+            upp.abs().max((up_over_d * d / r).abs())
+        } else {
+            0.0
+        }
+    }
+
     /// Instantaneous wall pressure of positions x.
     pub fn pressure(&self, x: &[Vec3]) -> f64 {
         let fsum = det_sum(x.len(), |i| self.eval(x[i].length()).1);

@@ -43,6 +43,26 @@ impl WcaForm {
         let f_over_r = 24.0 * self.epsilon * (2.0 * s12 - s6) / r2;
         (e, f_over_r)
     }
+
+    /// (U''(r), U'(r)/r) at squared distance r2 (< cutoff²), for the time-step bound
+    /// (`integrate::step_size`).
+    #[inline(always)]
+    pub fn second_derivatives(&self, r2: f64) -> (f64, f64) {
+        let s2 = self.sigma * self.sigma / r2;
+        let s6 = s2 * s2 * s2;
+        let s12 = s6 * s6;
+        let upp = 24.0 * self.epsilon * (26.0 * s12 - 7.0 * s6) / r2;
+        let up_over_r = -24.0 * self.epsilon * (2.0 * s12 - s6) / r2;
+        (upp, up_over_r)
+    }
+
+    /// The larger of |U''(r)| and |U'(r)|/r: the norm of the pair's 3×3 Hessian block
+    /// U''·r̂r̂ + (U'/r)(1 − r̂r̂).
+    #[inline(always)]
+    pub fn curvature(&self, r2: f64) -> f64 {
+        let (upp, up_over_r) = self.second_derivatives(r2);
+        upp.abs().max(up_over_r.abs())
+    }
 }
 
 #[derive(Debug, Clone)]
@@ -73,6 +93,22 @@ impl Wca {
             }
         }
         0.5 * e
+    }
+
+    /// Σ over bead i's pairs within the cut-off of [`WcaForm::curvature`]: the norm of the
+    /// diagonal block of the WCA Hessian at bead i, bounded by the block norms. The list must be
+    /// current (as after any force evaluation: it holds every pair within the cut-off).
+    #[inline]
+    pub fn bead_curvature(&self, x: &[Vec3], i: usize) -> f64 {
+        let rc2 = self.form.cutoff().powi(2);
+        let mut c = 0.0;
+        for &j in self.nlist.neighbors(i) {
+            let r2 = (x[i] - x[j as usize]).length_squared();
+            if r2 < rc2 {
+                c += self.form.curvature(r2);
+            }
+        }
+        c
     }
 
     /// Adds the pair forces to `f`; the first overlap below the limit is a fault.

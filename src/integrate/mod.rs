@@ -2,6 +2,8 @@
 
 pub mod langevin;
 pub mod protocol;
+pub mod step_size;
 
 pub use langevin::Langevin;
 pub use protocol::{HoldResult, Phase, Protocol, ProtocolState, StepEvent};
+pub use step_size::{SimClock, StepSize};

@@ -1,11 +1,11 @@
 //! The crumple state file: one binary format for checkpoints and snapshots.
 //!
-//! Layout (version 3, all little-endian):
+//! Layout (version 4, all little-endian):
 //!
 //! | bytes | content |
 //! |---|---|
 //! | 8 | magic `CRUMPLE\0` |
-//! | 4 | version (u32) = 3 |
+//! | 4 | version (u32) = 4 |
 //! | 4 | kind (u32): 0 checkpoint, 1 snapshot |
 //! | 32 | SHA-256 of the physics part of the resolved config |
 //! | 8 | step (u64) |
@@ -22,9 +22,12 @@
 //! | 8 + 8 + 8 | pressure-controlled wall: velocity dR/dt (f64), radius sum of the level's averaging window (f64), capped steps of the level (u64); 0 in speed mode |
 //! | 8 | bead-steps slowed by the displacement limit in the thermo window (u64) |
 //! | 8 + 8 + 8 | energy accounting since step 0: w_wall, q_bath, q_limit (f64; NaN: unknown) |
+//! | 8 + 8 + 8 | the clock: time t0 (f64) at step s0 (u64) and the time step dt (f64) since, t = t0 + (step − s0)·dt |
 //! | 32 | SHA-256 of everything above |
 //!
-//! The fields new in version 3 follow the plastic state, so the positions stay at byte 136.
+//! The fields new in version 3 follow the plastic state, so the positions stay at byte 136;
+//! version 4 adds the clock at the end (an adaptive dt changes during a run). **Version 3**
+//! files are read too, their clock taken as t = step·dt with the config's dt.
 //! **Version 2** files (the layout without those 56 bytes, speed-controlled walls only) are
 //! read too: the wall velocity, the level sums and the window's limited count read as 0, and
 //! the energy accounting as NaN — the work and heat before the resume are unknown, so the
@@ -37,23 +40,26 @@
 //!
 //! From numpy: `np.frombuffer(b, '<f8', count=3*N, offset=136).reshape(N, 3)` are the positions.
 
-use crate::integrate::{Phase, ProtocolState};
+use crate::integrate::{Phase, ProtocolState, SimClock};
 use crate::run::EnergyLedger;
 use crate::Vec3;
 use sha2::{Digest, Sha256};
 use std::path::Path;
 
 pub const MAGIC: &[u8; 8] = b"CRUMPLE\0";
-/// 3: the pressure-controlled wall's state, the energy accounting and the window's limited
-/// count after the plastic state. 2: hinges in strip-block order (version 1 files list θ_p in
-/// the older colour order).
-pub const VERSION: u32 = 3;
-/// The older version still read.
+/// 4: the clock. 3: the pressure-controlled wall's state, the energy accounting and the
+/// window's limited count after the plastic state. 2: hinges in strip-block order (version 1
+/// files list θ_p in the older colour order).
+pub const VERSION: u32 = 4;
+/// The older versions still read.
+pub const VERSION_3: u32 = 3;
 pub const VERSION_2: u32 = 2;
 /// Byte offset of the positions.
 pub const HEADER_BYTES: usize = 136;
 /// Bytes of the version-3 fields after the plastic state.
 pub const TRAILER_BYTES: usize = 56;
+/// Bytes of the version-4 clock after them.
+pub const CLOCK_BYTES: usize = 24;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Kind {
@@ -73,6 +79,8 @@ pub struct SavedState {
     pub window_limited: u64,
     /// Work and heat since step 0 (NaN when read from a version-2 file).
     pub ledger: EnergyLedger,
+    /// The run's clock (`None` when read from a version-2 or 3 file: t = step·dt).
+    pub clock: Option<SimClock>,
     pub x: Vec<Vec3>,
     pub v: Vec<Vec3>,
     pub theta_p: Vec<f64>,
@@ -89,7 +97,7 @@ pub enum StateError {
     #[error("{path}: not a crumple state file (bad magic)")]
     Magic { path: String },
     #[error(
-        "{path}: state file version {found}, this crumple reads versions {VERSION_2} and {VERSION}"
+        "{path}: state file version {found}, this crumple reads versions {VERSION_2} to {VERSION}"
     )]
     Version { path: String, found: u32 },
     #[error("{path}: truncated or corrupt (size or checksum mismatch)")]
@@ -132,7 +140,7 @@ impl SavedState {
         let n = self.x.len();
         let m = self.theta_p.len();
         let mut w = W(Vec::with_capacity(
-            HEADER_BYTES + 48 * n + 16 * m + TRAILER_BYTES + 32,
+            HEADER_BYTES + 48 * n + 16 * m + TRAILER_BYTES + CLOCK_BYTES + 32,
         ));
         w.0.extend_from_slice(MAGIC);
         w.u32(VERSION);
@@ -180,6 +188,14 @@ impl SavedState {
         w.f64(self.ledger.w_wall);
         w.f64(self.ledger.q_bath);
         w.f64(self.ledger.q_limit);
+        let c = self.clock.unwrap_or(SimClock {
+            t0: f64::NAN,
+            s0: 0,
+            dt: f64::NAN,
+        });
+        w.f64(c.t0);
+        w.u64(c.s0);
+        w.f64(c.dt);
         let digest = Sha256::digest(&w.0);
         w.0.extend_from_slice(&digest);
         w.0
@@ -193,7 +209,7 @@ impl SavedState {
             return None;
         }
         let b = self.to_bytes();
-        let mut body = b[..b.len() - 32 - TRAILER_BYTES].to_vec();
+        let mut body = b[..b.len() - 32 - CLOCK_BYTES - TRAILER_BYTES].to_vec();
         body[8..12].copy_from_slice(&VERSION_2.to_le_bytes());
         let digest = Sha256::digest(&body);
         body.extend_from_slice(&digest);
@@ -207,7 +223,7 @@ impl SavedState {
         }
         let mut r = R(b, 8);
         let version = r.u32().ok_or_else(corrupt)?;
-        if version != VERSION && version != VERSION_2 {
+        if ![VERSION, VERSION_3, VERSION_2].contains(&version) {
             return Err(StateError::Version {
                 path: path.into(),
                 found: version,
@@ -230,7 +246,11 @@ impl SavedState {
             let step = r.u64()?;
             let n = r.u64()? as usize;
             let m = r.u64()? as usize;
-            let trailer = if version == VERSION { TRAILER_BYTES } else { 0 };
+            let trailer = match version {
+                VERSION => TRAILER_BYTES + CLOCK_BYTES,
+                VERSION_3 => TRAILER_BYTES,
+                _ => 0,
+            };
             if body.len() != HEADER_BYTES + 48 * n + 16 * m + trailer {
                 return None;
             }
@@ -239,8 +259,8 @@ impl SavedState {
                 0 => Phase::Compress,
                 1 => Phase::Hold,
                 2 => Phase::Finished,
-                3 if version == VERSION => Phase::Approach,
-                4 if version == VERSION => Phase::Level,
+                3 if version != VERSION_2 => Phase::Approach,
+                4 if version != VERSION_2 => Phase::Level,
                 _ => return None,
             };
             let stage = r.u32()? as usize;
@@ -259,7 +279,7 @@ impl SavedState {
             let v = vecs(n)?;
             let theta_p = (0..m).map(|_| r.f64()).collect::<Option<Vec<_>>>()?;
             let yield_now = (0..m).map(|_| r.f64()).collect::<Option<Vec<_>>>()?;
-            let (velocity, r_sum, capped, window_limited, ledger) = if version == VERSION {
+            let (velocity, r_sum, capped, window_limited, ledger) = if version != VERSION_2 {
                 (
                     r.f64()?,
                     r.f64()?,
@@ -273,6 +293,16 @@ impl SavedState {
                 )
             } else {
                 (0.0, 0.0, 0, 0, EnergyLedger::unknown())
+            };
+            let clock = if version == VERSION {
+                let c = SimClock {
+                    t0: r.f64()?,
+                    s0: r.u64()?,
+                    dt: r.f64()?,
+                };
+                (c.dt.is_finite() && c.s0 <= step).then_some(c)
+            } else {
+                None
             };
             Some(SavedState {
                 kind,
@@ -294,6 +324,7 @@ impl SavedState {
                 window_n,
                 window_limited,
                 ledger,
+                clock,
                 x,
                 v,
                 theta_p,
@@ -349,6 +380,11 @@ mod tests {
                 q_bath: 3.5,
                 q_limit: 0.25,
             },
+            clock: Some(SimClock {
+                t0: 2.5,
+                s0: 1200,
+                dt: 0.0019,
+            }),
             x: vec![
                 Vec3::new(1.0, -2.0, 0.125),
                 Vec3::new(f64::MIN_POSITIVE, 3.0, 4.0),
@@ -402,11 +438,31 @@ mod tests {
         let mut p = sample();
         p.protocol.phase = Phase::Level;
         assert!(SavedState::from_bytes(&version_2_bytes(&p), "t").is_err());
-        // Written again, it is a version-3 file with the positions at the same offset.
+        assert_eq!(old.clock, None);
+        // Written again, it is a current file with the positions at the same offset.
         let b = old.to_bytes();
         assert_eq!(u32::from_le_bytes(b[8..12].try_into().unwrap()), VERSION);
         let x0 = f64::from_le_bytes(b[HEADER_BYTES..HEADER_BYTES + 8].try_into().unwrap());
         assert_eq!(x0, 1.0);
+    }
+
+    #[test]
+    fn version_3_files_are_read_without_a_clock() {
+        let s = sample();
+        let b = s.to_bytes();
+        let mut body = b[..b.len() - 32 - CLOCK_BYTES].to_vec();
+        body[8..12].copy_from_slice(&VERSION_3.to_le_bytes());
+        let digest = Sha256::digest(&body);
+        body.extend_from_slice(&digest);
+        let old = SavedState::from_bytes(&body, "t").unwrap();
+        assert_eq!(old.clock, None);
+        assert_eq!(
+            SavedState {
+                clock: s.clock,
+                ..old
+            },
+            s
+        );
     }
 
     #[test]

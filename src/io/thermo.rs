@@ -38,10 +38,12 @@ pub struct ThermoRow {
     pub q_limit: f64,
     /// Energy dissipated by plastic flow of the hinges since step 0 (0 for an elastic sheet).
     pub q_plastic: f64,
+    /// The time step of the last step (it changes with `dynamics.adaptive_dt`).
+    pub dt: f64,
 }
 
 /// The columns of `thermo.csv`, in order.
-pub const THERMO_COLUMNS: [&str; 20] = [
+pub const THERMO_COLUMNS: [&str; 21] = [
     "step",
     "time",
     "r_wall",
@@ -62,6 +64,7 @@ pub const THERMO_COLUMNS: [&str; 20] = [
     "q_bath",
     "q_limit",
     "q_plastic",
+    "dt",
 ];
 
 /// One row of `holds.csv`: the relaxed state at the end of a hold.
@@ -280,6 +283,7 @@ mod tests {
             q_bath: 0.0,
             q_limit: 0.0,
             q_plastic: 0.0,
+            dt: 0.0,
         })
         .unwrap();
         t.flush().unwrap();
