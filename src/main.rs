@@ -296,12 +296,17 @@ fn command(command: Command) -> Result<String> {
                 );
                 let _ = writeln!(
                     text,
-                    "estimated steps: {}{}",
+                    "estimated steps: {}{}{}",
                     i.estimated_steps
                         .map_or("unknown (P* stop)".into(), |s| s.to_string()),
                     i.approach_max_steps.map_or(String::new(), |a| format!(
                         " for the levels, plus the approach to the first target (at most {a} at the wall's speed limit)"
-                    ))
+                    )),
+                    if i.adaptive.is_some() {
+                        " at the largest dt (more as the adaptive dt falls)"
+                    } else {
+                        ""
+                    }
                 );
                 let _ = writeln!(
                     text,

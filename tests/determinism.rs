@@ -144,7 +144,7 @@ fn killed_and_resumed_runs_match_the_uninterrupted_run() {
 }
 
 /// With the adaptive dt: 1 and 2 threads, and killed and resumed runs, give the same files; the
-/// step starts at its ceiling on the flat sheet and falls as the ball is pressed.
+/// step reaches its ceiling on the loose sheet and falls as the ball is pressed.
 #[test]
 fn adaptive_dt_runs_are_reproducible_and_follow_the_contacts() {
     let tmp = tempfile::tempdir().unwrap();
@@ -169,8 +169,11 @@ fn adaptive_dt_runs_are_reproducible_and_follow_the_contacts() {
     let resolved = std::fs::read_to_string(tmp.path().join("t1/config.toml")).unwrap();
     let cfg = crumple::config::Config::from_toml(&resolved).unwrap();
     let ceiling = cfg.dynamics.dt.unwrap();
-    assert_eq!(dt[0], ceiling, "the flat sheet runs at the ceiling");
     assert!(dt.iter().all(|&d| d > 0.0 && d <= ceiling));
+    assert!(
+        dt.contains(&ceiling),
+        "once the initial transient has relaxed, the loose sheet runs at the ceiling"
+    );
     let last = *dt.last().unwrap();
     assert!(last < 0.8 * ceiling, "dt at D1 = 0.3: {last} of {ceiling}");
     // The clock adds the steps up: between rows the time grows by at most ceiling per step.

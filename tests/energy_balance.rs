@@ -225,8 +225,8 @@ fn thermo_rows_balance() {
     run_cli(&cfg, &out);
     let (head, rows) = table(&out.join("thermo.csv"));
     assert_eq!(
-        head[head.len() - 5..],
-        ["phase", "w_wall", "q_bath", "q_limit", "q_plastic"].map(String::from)
+        head[head.len() - 6..],
+        ["phase", "w_wall", "q_bath", "q_limit", "q_plastic", "dt"].map(String::from)
     );
     let col = |name: &str| -> Vec<f64> {
         let k = head.iter().position(|h| h == name).unwrap();
@@ -273,7 +273,8 @@ fn a_version_2_checkpoint_resumes_with_unknown_accounting() {
     let v2 = SavedState::read(mid).unwrap().to_version_2_bytes().unwrap();
     std::fs::write(old.join("checkpoints").join(mid.file_name().unwrap()), v2).unwrap();
     let (head, rows) = table(&whole.join("thermo.csv"));
-    let k_old = head.len() - 4;
+    // The old columns end before the accounting (w_wall, q_bath, q_limit, q_plastic, then dt).
+    let k_old = head.iter().position(|c| c == "w_wall").unwrap();
     let text: String = std::iter::once(head[..k_old].join(","))
         .chain(rows.iter().map(|r| r[..k_old].join(",")))
         .map(|l| l + "\n")

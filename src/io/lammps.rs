@@ -260,6 +260,10 @@ impl Export<'_> {
             "neighbor {} bin\nneigh_modify every 1 delay 0 check yes\n",
             sa.skin.unwrap()
         );
+        if d.adaptive_dt == Some(true) {
+            // LAMMPS's fix dt/reset bounds the distance moved, not the contacts' stiffness.
+            let _ = writeln!(s, "# crumple runs this config with an adaptive dt (dynamics.adaptive_dt); LAMMPS runs at its largest step");
+        }
         let _ = writeln!(s, "timestep {dt}");
         let _ = writeln!(s, "variable r_start equal {}", self.r_wall);
         let _ = writeln!(s, "variable rwall equal v_r_start-{speed}*dt*step");
