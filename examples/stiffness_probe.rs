@@ -25,7 +25,7 @@ fn main() -> anyhow::Result<()> {
         let path = Path::new(p);
         let sim = Simulation::from_saved(&cfg, SavedState::read(path)?, path)?;
         let s = &sim.sys;
-        let [c, v2, f2] = stiffest_and_fastest(&s.model, &s.x, &s.v, &s.f);
+        let [c, v2, f2] = stiffest_and_fastest(&s.model, &s.x, &s.v, &s.f, &mut Vec::new());
         println!(
             "{},{:.4},{:.3},{:.3},{:.3},{:.1}",
             s.step,

@@ -133,8 +133,9 @@ pub struct Simulation {
     pub ledger: EnergyLedger,
     /// The time and the current time step.
     pub clock: SimClock,
-    /// The adaptive step's rule, when dt is not fixed.
+    /// The adaptive step's rule, when dt is not fixed, and its per-chunk maxima.
     pub step_size: Option<StepSize>,
+    adapt_scratch: Vec<[f64; 3]>,
     hash: [u8; 32],
 }
 
@@ -308,6 +309,7 @@ impl Simulation {
             ledger: EnergyLedger::default(),
             clock,
             step_size,
+            adapt_scratch: Vec::new(),
             hash,
         };
         sim.sys.refresh_forces().map_err(|f| sim.diverged(f))?;
@@ -371,9 +373,13 @@ impl Simulation {
         sim.window_n = saved.window_n;
         sim.window_limited = saved.window_limited;
         sim.ledger = saved.ledger;
-        sim.clock = saved
-            .clock
-            .unwrap_or(SimClock::fixed(sim.cfg.dynamics.dt.unwrap()));
+        let dt_cfg = sim.cfg.dynamics.dt.unwrap();
+        sim.clock = saved.clock.unwrap_or(SimClock::fixed(dt_cfg));
+        if sim.step_size.is_none() {
+            // A fixed dt is the config's, also for a state of an adaptive run (`crumple bench
+            // --from`); a resume of a fixed run finds the same dt, and the clock stays as it is.
+            sim.clock.set_dt(sim.sys.step, dt_cfg);
+        }
         sim.integrator.dt = sim.clock.dt;
         sim.protocol.dt = sim.clock.dt;
         sim.sys.model.wall.radius = sim.pstate.radius;
@@ -415,7 +421,7 @@ impl Simulation {
         if let Some(ss) = self.step_size {
             if ss.due(self.sys.step) {
                 let s = &self.sys;
-                let dt = ss.dt_of(&s.model, &s.x, &s.v, &s.f);
+                let dt = ss.dt_of(&s.model, &s.x, &s.v, &s.f, &mut self.adapt_scratch);
                 self.set_dt(dt);
             }
         }

@@ -34,8 +34,8 @@
 
 use crate::config::Config;
 use crate::energy::Model;
+use crate::par::{team_fill, CHUNK};
 use crate::Vec3;
-use rayon::prelude::*;
 
 /// The run's time t = t0 + (step − s0)·dt; (t0, s0) move to the current step whenever dt
 /// changes, so that a fixed dt gives t = step·dt exactly, as before dt could change.
@@ -104,7 +104,7 @@ impl StepSize {
     }
 
     pub fn due(&self, step: u64) -> bool {
-        step % self.every == 0
+        step.is_multiple_of(self.every)
     }
 
     /// The step for contacts of curvature `contacts` (max_i c_i), a largest speed `v_max` and a
@@ -118,28 +118,50 @@ impl StepSize {
             .min(dt_move)
     }
 
-    /// The step for the state (x, v, f) of `model` (its neighbour list current).
-    pub fn dt_of(&self, model: &Model, x: &[Vec3], v: &[Vec3], f: &[Vec3]) -> f64 {
-        let [contacts, v2, f2] = stiffest_and_fastest(model, x, v, f);
+    /// The step for the state (x, v, f) of `model` (its neighbour list current); `scratch` holds
+    /// the per-chunk maxima (kept by the caller, so that the step does not allocate).
+    pub fn dt_of(
+        &self,
+        model: &Model,
+        x: &[Vec3],
+        v: &[Vec3],
+        f: &[Vec3],
+        scratch: &mut Vec<[f64; 3]>,
+    ) -> f64 {
+        let [contacts, v2, f2] = stiffest_and_fastest(model, x, v, f, scratch);
         self.dt(contacts, v2.sqrt(), f2.sqrt())
     }
 }
 
 /// The largest c_i, |v_i|² and |f_i|² over the beads (module doc): the stiffest bead's contacts
 /// with its WCA neighbours and the wall, the fastest bead and the largest force. The WCA
-/// neighbour list must be current.
-pub fn stiffest_and_fastest(model: &Model, x: &[Vec3], v: &[Vec3], f: &[Vec3]) -> [f64; 3] {
-    (0..x.len())
-        .into_par_iter()
-        .with_min_len(1024)
-        .map(|i| {
-            let c = model.wca.bead_curvature(x, i) + model.wall.bead_curvature(x[i].length());
-            [c, v[i].length_squared(), f[i].length_squared()]
-        })
-        .reduce(
-            || [0.0; 3],
-            |a, b| [a[0].max(b[0]), a[1].max(b[1]), a[2].max(b[2])],
-        )
+/// neighbour list must be current. On the step's thread team (`crate::par::Team`), as the force
+/// sweeps: a rayon pass between them would wake a second set of threads that compete with the
+/// team's spinning ones (measured: ~10% slower steps).
+pub fn stiffest_and_fastest(
+    model: &Model,
+    x: &[Vec3],
+    v: &[Vec3],
+    f: &[Vec3],
+    scratch: &mut Vec<[f64; 3]>,
+) -> [f64; 3] {
+    let n = x.len();
+    scratch.resize(n.div_ceil(CHUNK), [0.0; 3]);
+    team_fill(scratch, |c| {
+        let mut m = [0.0f64; 3];
+        for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
+            let ci = model.wca.bead_curvature(x, i) + model.wall.bead_curvature(x[i].length());
+            m = [
+                m[0].max(ci),
+                m[1].max(v[i].length_squared()),
+                m[2].max(f[i].length_squared()),
+            ];
+        }
+        m
+    });
+    scratch.iter().fold([0.0; 3], |a, b| {
+        [a[0].max(b[0]), a[1].max(b[1]), a[2].max(b[2])]
+    })
 }
 
 #[cfg(test)]
