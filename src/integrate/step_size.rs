@@ -137,7 +137,7 @@ impl StepSize {
 /// with its WCA neighbours and the wall, the fastest bead and the largest force. The WCA
 /// neighbour list must be current. On the step's thread team (`crate::par::Team`), as the force
 /// sweeps: a rayon pass between them would wake a second set of threads that compete with the
-/// team's spinning ones (measured: ~10% slower steps).
+/// team's spinning ones.
 pub fn stiffest_and_fastest(
     model: &Model,
     x: &[Vec3],
