@@ -195,9 +195,10 @@ pub struct DynamicsConfig {
     pub bend_deg: Option<f64>,
     /// Largest displacement of a bead in one step (default 0.05; 0 switches the limit off).
     pub max_step: Option<f64>,
-    /// Let dt follow the stiffest bead (`integrate::step_size`): dt = min(`dt`, θ/√λ(t)), λ(t)
-    /// the sheet's stiffest mode plus the stiffest bead's contacts, θ = `adaptive_omega_dt`.
-    /// With it, `dt` is the largest step (default 0.5·dt_max). Default false.
+    /// Let dt follow the stiffest bead (`integrate::step_size`): dt = min(`dt`, θ/√λ(t),
+    /// dt_move), λ(t) the sheet's stiffest mode plus the stiffest bead's contacts, θ =
+    /// `adaptive_omega_dt`, dt_move the step in which the fastest bead moves ½·`max_step`. With
+    /// it, `dt` is the largest step (default 0.5·dt_max). Default false.
     pub adaptive_dt: Option<bool>,
     /// Steps between two updates of the adaptive dt (default 20).
     pub adaptive_every: Option<u64>,

@@ -16,16 +16,18 @@
 //!
 //! dt_move the step in which a bead of the largest speed v and the largest force f would move
 //! ½·max_step, v·dt + f·dt²/2 = ½·max_step (as LAMMPS's `fix dt/reset` bounds the distance
-//! moved; `dynamics.max_step` is the displacement limit). It acts in the hot transient where the
-//! initial sheet's perturbation relaxes (the flat sheet has no contacts), which at the ceiling
-//! would otherwise run into the displacement limit.
+//! moved; `dynamics.max_step` is the displacement limit; no bound when the limit is off). It
+//! acts in fast events — the hot transient where the initial sheet's perturbation relaxes (the
+//! flat sheet has no contacts), a snap-through in the ball — which at the ceiling would run into
+//! the displacement limit.
 //!
 //! The estimate is checked on the paper-size sheet (docs/robustness.md, "The adaptive time
 //! step"; `examples/stiffness_probe.rs`): at the fixed 0.5·dt_max that run had √λ·dt = 1.72 at
 //! D1 = 0.29, still stable, and went unstable from D1 ≈ 0.34 as √λ·dt approached Verlet's
-//! limit, 2; at the default 0.25·dt_max it ends at D1 = 0.5 with √λ·dt = 1.30, stable. Hinges are not in c_i: the
-//! triangle barrier keeps triangles from collapsing, and their stiffness did not decide the
-//! failure measured. max_i is exact in any order, so dt is the same for any number of threads.
+//! limit, 2; at the default 0.25·dt_max it ends at D1 = 0.5 with √λ·dt = 1.30, stable. Hinges
+//! are not in c_i: the triangle barrier keeps triangles from collapsing, and their stiffness did
+//! not decide the failure measured. max_i is exact in any order, so dt is the same for any
+//! number of threads.
 //!
 //! dt is re-evaluated at the start of every step that is a multiple of `adaptive_every`
 //! (default 20), from the current positions and neighbour list (which holds every pair within
@@ -112,7 +114,11 @@ impl StepSize {
     pub fn dt(&self, contacts: f64, v_max: f64, f_max: f64) -> f64 {
         let d = DISPLACEMENT_FRACTION * self.max_step;
         // The positive root of v·t + f·t²/2 = d, written without cancellation.
-        let dt_move = 2.0 * d / (v_max + (v_max * v_max + 2.0 * f_max * d).sqrt());
+        let dt_move = if d.is_finite() {
+            2.0 * d / (v_max + (v_max * v_max + 2.0 * f_max * d).sqrt())
+        } else {
+            f64::INFINITY
+        };
         self.ceiling
             .min(self.omega_dt / (self.lambda_sheet + contacts).sqrt())
             .min(dt_move)
@@ -170,7 +176,7 @@ mod tests {
     use crate::energy::WcaForm;
 
     /// The curvature bound of a pair is the larger eigenvalue magnitude of the pair's Hessian
-    /// block, here taken by finite differences of the force along and across the bond.
+    /// block: U'' from finite differences of the force, U'/r from the force itself.
     #[test]
     fn a_pairs_curvature_is_its_hessian_blocks_norm() {
         let f = WcaForm {
@@ -217,5 +223,10 @@ mod tests {
             let moved = v * t + 0.5 * f * t * t;
             assert!((moved - 0.025).abs() < 1e-15, "v {v} f {f}: {moved}");
         }
+        let unlimited = StepSize {
+            max_step: f64::INFINITY,
+            ..s
+        };
+        assert_eq!(unlimited.dt(0.0, 10.0, 5000.0), 0.004, "no limit, no bound");
     }
 }
