@@ -17,8 +17,7 @@ fn main() -> anyhow::Result<()> {
         "usage: stiffness_probe CONFIG STATE [STATE …]"
     );
     let cfg = crumple::config::read_resolved(Path::new(&args[0]))?;
-    let m = cfg.moduli();
-    let lambda_sheet = (6.0 * m.k_lattice).max(32.0 * m.kappa_lattice);
+    let lambda_sheet = cfg.moduli().sheet_lambda();
     let dt = cfg.dynamics.dt.unwrap();
     println!("step,d1,contacts_over_lambda_sheet,sqrt_lambda_dt,v_max,f_max");
     for p in &args[1..] {

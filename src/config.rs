@@ -259,7 +259,7 @@ pub enum Stop {
 /// The plain model's ε = 1 is far softer than a sheet with k ~ 10⁴: beads are pressed into
 /// triangles and fold layers through each other (docs/robustness.md).
 pub fn default_epsilon(m: &Moduli, sigma: f64) -> f64 {
-    sigma * sigma * (6.0 * m.k_lattice).max(32.0 * m.kappa_lattice) / 432.0
+    sigma * sigma * m.sheet_lambda() / 432.0
 }
 
 /// Default time step as a fraction of the flat sheet's stability limit 2/√(6k). Crumpled states
@@ -322,8 +322,8 @@ pub fn stability_dt(
     sigma_w: f64,
     barrier: Option<(f64, f64)>,
 ) -> f64 {
-    let lambda = (6.0 * m.k_lattice)
-        .max(32.0 * m.kappa_lattice)
+    let lambda = m
+        .sheet_lambda()
         .max(6.0 * 57.0 * eps / (sigma * sigma))
         .max(57.0 * eps_w / (sigma_w * sigma_w))
         .max(barrier.map_or(0.0, |(e, s)| 57.0 * e / (s * s)));

@@ -49,7 +49,13 @@ impl Moduli {
         Self::from_continuum(SQRT3 / 2.0 * kappa_lattice, 2.0 / SQRT3 * k_lattice, h)
     }
 
-    /// Time-step stability limit of the flat sheet's stiffest mode, 2/√(6k) (unit masses).
+    /// The flat sheet's stiffest mode per unit mass: max(6k, 32κ̃), the norms of a bead's
+    /// diagonal spring and hinge blocks (see `config::stability_dt`).
+    pub fn sheet_lambda(&self) -> f64 {
+        (6.0 * self.k_lattice).max(32.0 * self.kappa_lattice)
+    }
+
+    /// Time-step stability limit of the flat sheet's springs alone, 2/√(6k) (unit masses).
     pub fn dt_max(&self) -> f64 {
         2.0 / (6.0 * self.k_lattice).sqrt()
     }

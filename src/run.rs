@@ -375,13 +375,13 @@ impl Simulation {
         sim.ledger = saved.ledger;
         let dt_cfg = sim.cfg.dynamics.dt.unwrap();
         sim.clock = saved.clock.unwrap_or(SimClock::fixed(dt_cfg));
-        if sim.step_size.is_none() {
-            // A fixed dt is the config's, also for a state of an adaptive run (`crumple bench
-            // --from`); a resume of a fixed run finds the same dt, and the clock stays as it is.
-            sim.clock.set_dt(sim.sys.step, dt_cfg);
-        }
-        sim.integrator.dt = sim.clock.dt;
-        sim.protocol.dt = sim.clock.dt;
+        // A fixed dt is the config's, also for a state of an adaptive run (`crumple bench
+        // --from`); a resume of a fixed run finds the same dt, and the clock stays as it is.
+        let dt = match sim.step_size {
+            None => dt_cfg,
+            Some(_) => sim.clock.dt,
+        };
+        sim.set_dt(dt);
         sim.sys.model.wall.radius = sim.pstate.radius;
         sim.sys.refresh_forces().map_err(|f| sim.diverged(f))?;
         Ok(sim)

@@ -140,7 +140,10 @@ fn one_and_two_threads_give_identical_files() {
 #[test]
 fn killed_and_resumed_runs_match_the_uninterrupted_run() {
     let tmp = tempfile::tempdir().unwrap();
-    killed_and_resumed_match(&write_config(tmp.path()), tmp.path());
+    let cfg = write_config(tmp.path());
+    let whole = tmp.path().join("whole");
+    let full = timed_run(&cfg, &whole, 2);
+    killed_and_resumed_match(&cfg, &whole, full, &tmp.path().join("cut"));
 }
 
 /// With the adaptive dt: 1 and 2 threads, and killed and resumed runs, give the same files; the
@@ -150,7 +153,7 @@ fn adaptive_dt_runs_are_reproducible_and_follow_the_contacts() {
     let tmp = tempfile::tempdir().unwrap();
     let cfg_file = write_config_text(tmp.path(), &adaptive_config());
     run(&cfg_file, &tmp.path().join("t1"), 1);
-    run(&cfg_file, &tmp.path().join("t2"), 2);
+    let full = timed_run(&cfg_file, &tmp.path().join("t2"), 2);
     assert_same(&tmp.path().join("t1"), &tmp.path().join("t2"));
     let thermo = std::fs::read_to_string(tmp.path().join("t1/thermo.csv")).unwrap();
     let col = |name: &str| {
@@ -181,22 +184,25 @@ fn adaptive_dt_runs_are_reproducible_and_follow_the_contacts() {
         let (dtime, dsteps) = (time[k] - time[k - 1], step[k] - step[k - 1]);
         assert!(dtime > 0.0 && dtime <= ceiling * dsteps * (1.0 + 1e-12));
     }
-    killed_and_resumed_match(&cfg_file, &tmp.path().join("kill"));
+    let (t2, cut) = (tmp.path().join("t2"), tmp.path().join("cut"));
+    killed_and_resumed_match(&cfg_file, &t2, full, &cut);
 }
 
-fn killed_and_resumed_match(cfg: &Path, tmp: &Path) {
-    std::fs::create_dir_all(tmp).unwrap();
-    let whole = tmp.join("whole");
+/// A run on `threads` threads, and how long it took.
+fn timed_run(cfg: &Path, out: &Path, threads: usize) -> Duration {
     let t0 = std::time::Instant::now();
-    run(cfg, &whole, 2);
-    let full = t0.elapsed();
+    run(cfg, out, threads);
+    t0.elapsed()
+}
 
-    let cut = tmp.join("cut");
+/// The run of `cfg` killed and resumed in `cut` gives the files of the uninterrupted `whole`
+/// (a two-thread run that took `full`).
+fn killed_and_resumed_match(cfg: &Path, whole: &Path, full: Duration, cut: &Path) {
     // Kill at several fractions of the run's length; resume each time.
     let kills = common::run_killed_and_resumed(
         env!("CARGO_BIN_EXE_crumple"),
         cfg,
-        &cut,
+        cut,
         full,
         &[0.15, 0.4, 0.7],
     );
@@ -204,7 +210,7 @@ fn killed_and_resumed_match(cfg: &Path, tmp: &Path) {
         kills >= 1,
         "no run was interrupted: the test did not test resuming"
     );
-    assert_same(&whole, &cut);
+    assert_same(whole, cut);
 }
 
 #[test]

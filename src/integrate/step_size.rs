@@ -97,7 +97,7 @@ impl StepSize {
             ceiling: d.dt.unwrap(),
             omega_dt: d.adaptive_omega_dt.unwrap(),
             every: d.adaptive_every.unwrap(),
-            lambda_sheet: (6.0 * m.k_lattice).max(32.0 * m.kappa_lattice),
+            lambda_sheet: m.sheet_lambda(),
             max_step: match d.max_step.unwrap() {
                 0.0 => f64::INFINITY,
                 s => s,
