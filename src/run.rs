@@ -851,7 +851,9 @@ pub fn run(cfg: &Config, dir: &Path, resume: bool, opts: &RunOptions) -> Result<
         _ => None,
     };
 
-    if sim.sys.step == 0 {
+    // A fresh run writes its step-0 row, snapshot and checkpoint; a run resumed from that
+    // checkpoint has them already (the checkpoint is written last).
+    if resume_step.is_none() {
         let row = sim.thermo_row();
         out.thermo.write(&row).map_err(io_err(out.thermo.path()))?;
         snaps.write(&sim)?;

@@ -213,6 +213,35 @@ fn killed_and_resumed_match(cfg: &Path, whole: &Path, full: Duration, cut: &Path
     assert_same(whole, cut);
 }
 
+/// A run killed before its first periodic checkpoint resumes from the step-0 one: that resume
+/// must not write the step-0 row and snapshots a second time. Made exact (no timing) by removing
+/// every later checkpoint of a finished run.
+#[test]
+fn a_run_resumed_from_its_step_zero_checkpoint_matches() {
+    let tmp = tempfile::tempdir().unwrap();
+    let text = CONFIG.replace("checkpoint_keep = 2", "checkpoint_keep = 1000");
+    let cfg = write_config_text(tmp.path(), &text);
+    let whole = tmp.path().join("whole");
+    run(&cfg, &whole, 2);
+    let cut = tmp.path().join("cut");
+    run(&cfg, &cut, 2);
+    let first = cut.join("checkpoints").join(format!("step_{:012}.ckpt", 0));
+    let saved = std::fs::read(&first).expect("a step-0 checkpoint");
+    for p in crumple::run::list_checkpoints(&cut) {
+        std::fs::remove_file(p).unwrap();
+    }
+    std::fs::write(&first, saved).unwrap();
+    let st = bin()
+        .args(["--threads", "1", "run", "--resume"])
+        .arg(&cut)
+        .arg("--quiet")
+        .env("CRUMPLE_LOG", "warn")
+        .status()
+        .unwrap();
+    assert!(st.success(), "the resume from step 0 failed");
+    assert_same(&whole, &cut);
+}
+
 #[test]
 fn a_new_run_refuses_to_overwrite_an_old_one() {
     let tmp = tempfile::tempdir().unwrap();
