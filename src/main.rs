@@ -95,6 +95,10 @@ enum Command {
         /// Also recompute every snapshot's void with half the voxel (analysis/voxel_check.csv).
         #[arg(long)]
         voxel_check: bool,
+        /// Add the exact probe positions touching three beads to the void (faster convergence
+        /// with the voxel, ≈ 0.1–0.5 s more per 62k-bead snapshot; docs/density.md).
+        #[arg(long)]
+        corners: bool,
     },
     /// Export a config, or a state of a run, for another code.
     Export {
@@ -385,6 +389,7 @@ fn command(command: Command) -> Result<String> {
             fit_range,
             whole_range,
             voxel_check,
+            corners,
         } => {
             use crumple::analysis::report::{analyze, parse_range, AnalyzeOptions};
             let region = match &fit_range {
@@ -406,6 +411,7 @@ fn command(command: Command) -> Result<String> {
                 region,
                 whole_range,
                 voxel_check,
+                corners,
                 boots: 1000,
             })?;
         }

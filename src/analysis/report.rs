@@ -40,6 +40,8 @@ pub struct AnalyzeOptions {
     pub whole_range: Option<(f64, f64)>,
     /// Also recompute each snapshot's void with half the voxel.
     pub voxel_check: bool,
+    /// Add the void's exact three-bead probe corners (`VoidOptions::corners`).
+    pub corners: bool,
     /// Bootstrap resamples of every fit.
     pub boots: usize,
 }
@@ -254,6 +256,7 @@ fn analyze_one(dir: &Path, opts: &AnalyzeOptions, text: &mut String) -> Result<R
         anyhow::ensure!(v > 0.0 && v.is_finite(), "--voxel = {v}: must be > 0");
         void.voxel = v;
     }
+    void.corners = opts.corners;
     let dopts = DensityOptions {
         void,
         window: cfg.output.thermo_every.unwrap_or(1000),
@@ -977,6 +980,7 @@ mod tests {
             figures: None,
             probe: None,
             voxel: None,
+            corners: false,
             region: Region::Auto { tol: 0.03 },
             whole_range,
             voxel_check: false,

@@ -39,14 +39,22 @@
 //!    default settings: with one byte, min-plus filters with the kernel t², |t| ≤ D, along x, y
 //!    and z (exact under the saturation, vectorisable); with wider types, 1D distance along x and
 //!    Felzenszwalb–Huttenlocher lower envelopes along y and z (the two agree, tested).
+//!    Two exact additions (ninth session; docs/density.md, "Why the small sheet converged
+//!    slowly"): (4b, always) a voxel centre c with R − 2r_p ≤ |c| ≤ R is void if the probe that
+//!    touches the wall at (R − r_p)·ĉ is free (no bead within r_p + h/2 of it): every free
+//!    wall-touching position is a start of the probe, and the dilation of the voxel centres
+//!    alone left a shell just inside the wall (≈ 0.3 % of an empty wall at h/4) uncovered;
+//!    (3b, with [`VoidOptions::corners`]) the probe centres that touch three beads at once —
+//!    the corners of the probe space, above every lattice triangle of the sheet and where
+//!    layers meet — computed exactly, kept when free and joined by a free segment to a reached
+//!    voxel centre near them, and their probe balls painted into the void.
 //! 5. ΔV_void = (number of void voxels)·voxel³. The result is a deterministic integer count,
 //!    independent of the number of rayon threads.
 //!
 //! The discretisation error is of the order of the surface area times a fraction of a voxel; the
 //! voxelized wall volume ([`VoidVolume::wall_voxel_volume`], voxel centres with |c| ≤ R) next to
-//! the exact 4πR³/3 shows its size. With no beads the void is within ≈ 0.3 % of (and never above)
-//! the voxelized wall volume at voxel h/4: the outermost voxels just inside the wall are not all
-//! reached by the discretised probe.
+//! the exact 4πR³/3 shows its size. With no beads the void is the voxelized wall volume exactly
+//! (step 4b).
 //!
 //! # Cost
 //! O(N·(r_p + h/2)³/voxel³ + B·D + n²) time, B the voxels of the box, n² the wall cube's
@@ -97,15 +105,21 @@ pub struct VoidOptions {
     pub voxel: f64,
     /// Bead radius (h/2).
     pub bead_radius: f64,
+    /// Add the exact probe centres touching three beads (step 3b; `crumple analyze --corners`):
+    /// the void converges faster with the voxel, at a cost of ≈ 0.1–0.5 s per 62k-bead snapshot.
+    #[serde(default)]
+    pub corners: bool,
 }
 
 impl VoidOptions {
-    /// Defaults for sheet thickness (bead diameter) `h`: r_p = 1, voxel = h/4, bead radius h/2.
+    /// Defaults for sheet thickness (bead diameter) `h`: r_p = 1, voxel = h/4, bead radius h/2,
+    /// no corners.
     pub fn for_thickness(h: f64) -> Self {
         Self {
             probe_radius: 1.0,
             voxel: h / 4.0,
             bead_radius: h / 2.0,
+            corners: false,
         }
     }
 }
@@ -129,6 +143,9 @@ pub struct VoidVolume {
     pub grid: [usize; 3],
     /// Size of the box of that grid actually allocated around the beads (see [`void_volume`]).
     pub box_grid: [usize; 3],
+    /// Reached probe centres touching three beads (step 3b), whose probe balls were added.
+    #[serde(default)]
+    pub corners: u64,
 }
 
 /// A z = 0 cross-section of the classification, for pictures.
@@ -301,11 +318,24 @@ fn segment_near(c: Vec3, e: Vec3, p: Vec3, r2: f64) -> bool {
     (c + e * t - p).length_squared() < r2
 }
 
+/// ⌊t⌋ for |t| < 2⁶³ without a libm call (the default x86-64 target has no rounding
+/// instruction; `floor` is a function call in the marking and painting loops).
+fn fast_floor(t: f64) -> i64 {
+    let i = t as i64;
+    i - i64::from(t < i as f64)
+}
+
+/// ⌈t⌉ for |t| < 2⁶³ (see [`fast_floor`]).
+fn fast_ceil(t: f64) -> i64 {
+    let i = t as i64;
+    i + i64::from(t > i as f64)
+}
+
 /// Offsets [lo, hi] (clamped to `span`) of voxel centres d·v within (c − s, c + s), possibly one
 /// too wide on each side (callers check exactly).
 fn offset_range(c: f64, s: f64, v: f64, span: Span) -> (i64, i64) {
-    let lo = ((c - s) / v).floor() as i64;
-    let hi = ((c + s) / v).ceil() as i64;
+    let lo = fast_floor((c - s) / v);
+    let hi = fast_ceil((c + s) / v);
     (lo.clamp(span.lo, span.hi), hi.clamp(span.lo, span.hi))
 }
 
@@ -394,11 +424,10 @@ struct Region {
 ///   shell and with every free voxel of B outside I, reaches in B exactly what the full grid's
 ///   does (a path from a seed into I enters I from a free voxel of B \ I, which is seeded).
 /// * For q in C every voxel within the reach D of q lies in B, so the transform in B is exact
-///   there. For q outside C every voxel within D of q lies outside I, where the reached set is E:
-///   q is void iff it is inside the wall and within D of E, i.e. iff it is void for the empty
-///   wall. Per column (i, j) that set is the interval |k| ≤ W(i, j) = max over in-plane offsets
-///   (a, b) with a² + b² ≤ kmax of (E's half-height at (i − a, j − b)) + ⌊√(kmax − a² − b²)⌋
-///   (each term is an interval symmetric about k = 0), cut to the wall's column.
+///   there. A voxel q outside C lies farther than r_p + h/2 + 1 voxel from every bead: if
+///   |q| ≤ R − r_p it is a free centre of E, else the wall-touching probe (R − r_p)·q̂, within
+///   r_p of q, is free (step 4b). So every voxel of the wall outside C is void, counted per
+///   column.
 /// * Free and reached voxels outside B are all of E there, counted per column too.
 fn compute(
     x: &[Vec3],
@@ -632,15 +661,27 @@ fn compute(
     let (necks, neck_voxels) = open_necks(&mut state, &region, x, &touches, rb, v, r_probe, &cut);
     reached_in_box += neck_voxels;
     drop(cut);
+    let t_corners = clock.elapsed().as_secs_f64();
+    let corners = if opts.corners {
+        corner_centres(x, &touches, rb, v, r_probe, region.boxed, &state)
+    } else {
+        Vec::new()
+    };
+    let t_corners = clock.elapsed().as_secs_f64() - t_corners;
     let t_fill = clock.elapsed().as_secs_f64() - t_mark;
 
     // --- Step 4: saturated squared distance transform of the reached set, counting in C. ---
     let inf = kmax + 1;
+    let wall_probe = WallProbe::new(x, r_wall, opts);
     let geo = Geometry {
         region: &region,
         wall2,
         kmax: kmax as u32,
         inf: inf as u32,
+        wall_probe: &wall_probe,
+        corners: &corners,
+        probe_radius: opts.probe_radius,
+        voxel: v,
     };
     let (core_count, core_slice) = if inf <= u8::MAX as u64 {
         state.par_iter_mut().for_each(|s| {
@@ -667,14 +708,6 @@ fn compute(
 
     let t_edt = clock.elapsed().as_secs_f64() - t_fill - t_mark;
     // --- Per column: the wall, E outside B, and the void outside C. ---
-    // In-plane offsets of the dilation disc with their half-heights ⌊√(kmax − a² − b²)⌋.
-    let disc: Vec<(i64, i64, i64)> = (-reach..=reach)
-        .flat_map(|b| (-reach..=reach).map(move |a| (a, b)))
-        .filter_map(|(a, b)| {
-            let t = half_height(a * a + b * b, kmax as f64);
-            (t >= 0).then_some((a, b, t))
-        })
-        .collect();
     let [cxs, cys, czs] = region.core;
     // E's column half-heights, all columns (row dj + m, column di + m).
     let e_table: Vec<i32> = (-m..=m)
@@ -711,19 +744,10 @@ fn compute(
                         c[1] -= bzs.overlap(he);
                     }
                 }
-                // Half-height of the empty wall's void in this column.
-                let hv = if he >= 0 && he + reach >= hw {
-                    hw
-                } else {
-                    disc.iter()
-                        .filter_map(|&(a, b, t)| {
-                            let e = e_at(di - a, dj - b);
-                            (e >= 0).then_some(e + t)
-                        })
-                        .max()
-                        .unwrap_or(-1)
-                        .min(hw)
-                };
+                // Outside C the whole inside of the wall is void: a free probe centre itself
+                // (reached from the wall outside I) or within r_p of a free wall-touching one
+                // (step 4b).
+                let hv = hw;
                 let in_core = cxs.contains(di) && cys.contains(dj);
                 if hv >= 0 {
                     c[2] += (2 * hv + 1) as u64;
@@ -754,9 +778,10 @@ fn compute(
         s
     });
     tracing::debug!(
-        "void: box {:?} of {n}³, {cut_count} cut edges, {} false seeds, {necks} necks opened ({neck_voxels} voxels), phases (s): mark {:.3} (beads {t_beads:.3}), fill {:.3} (runs {t_runs:.3}), transform {:.3}, columns {:.3}",
+        "void: box {:?} of {n}³, {cut_count} cut edges, {} false seeds, {necks} necks opened ({neck_voxels} voxels), {} corners ({t_corners:.3} s), phases (s): mark {:.3} (beads {t_beads:.3}), fill {:.3} (runs {t_runs:.3}), transform {:.3}, columns {:.3}",
         region.dims,
         false_seeds.len(),
+        corners.len(),
         t_mark,
         t_fill,
         t_edt,
@@ -770,6 +795,7 @@ fn compute(
             wall_voxel_volume: wall_count as f64 * v3,
             free_centre_volume: (free_in_box + free_out) as f64 * v3,
             reached_centre_volume: (reached_in_box + free_out) as f64 * v3,
+            corners: corners.len() as u64,
             voxel: v,
             grid: [n, n, n],
             box_grid: region.dims,
@@ -1333,6 +1359,372 @@ struct Geometry<'a> {
     wall2: f64,
     kmax: u32,
     inf: u32,
+    wall_probe: &'a WallProbe,
+    /// Step 3b's corner centres, their probe radius and voxel.
+    corners: &'a [Vec3],
+    probe_radius: f64,
+    voxel: f64,
+}
+
+/// Step 4b: the void the probe covers while it touches the wall, decided exactly per voxel.
+/// A voxel centre c with R − 2r_p ≤ |c| ≤ R lies within r_p of the wall-touching probe centre
+/// c' = (R − r_p)·ĉ; every free wall-touching centre is a start of the probe, so c is void if no
+/// bead is within r_p + h/2 of c'. (The grid's dilation alone misses a shell just inside the
+/// wall: the union of the probe balls at the voxel centres inside R − r_p reaches the wall only
+/// at those centres' directions — ≈ 0.3 % of an empty wall at voxel h/4, the larger part of the
+/// change on halving the voxel of loose sheets.)
+struct WallProbe {
+    /// (R − 2r_p)² in voxel units: voxels at or beyond it are tested.
+    shell2: f64,
+    /// R − r_p, in length units.
+    r_probe: f64,
+    voxel: f64,
+    /// r_p + h/2, squared.
+    rb2: f64,
+    /// Beads within r_p + h/2 of the sphere R − r_p, binned in cubic cells of edge 2(r_p + h/2)
+    /// (a ball of radius r_p + h/2 meets at most two cells per axis).
+    cells: CellList,
+}
+
+impl WallProbe {
+    fn new(x: &[Vec3], r_wall: f64, opts: &VoidOptions) -> Self {
+        let rb = opts.probe_radius + opts.bead_radius;
+        let r_probe = r_wall - opts.probe_radius;
+        let near: Vec<Vec3> = x
+            .iter()
+            .copied()
+            .filter(|p| (p.length() - r_probe).abs() < rb)
+            .collect();
+        let shell_in = (r_wall - 2.0 * opts.probe_radius).max(0.0) / opts.voxel;
+        WallProbe {
+            shell2: shell_in * shell_in,
+            r_probe,
+            voxel: opts.voxel,
+            rb2: rb * rb,
+            cells: CellList::new(near, 2.0 * rb),
+        }
+    }
+
+    /// A wall probe that covers nothing (for tests of the transforms alone).
+    #[cfg(test)]
+    fn none() -> Self {
+        WallProbe {
+            shell2: f64::INFINITY,
+            r_probe: 0.0,
+            voxel: 1.0,
+            rb2: 0.0,
+            cells: CellList::new(Vec::new(), 1.0),
+        }
+    }
+
+    /// The largest |di| of a row at squared offset `q` (dj² + dk²) still inside the shell's
+    /// inner sphere (strictly: those voxels are not tested), or −1.
+    fn inner_half_width(&self, q: i64) -> i64 {
+        if self.shell2.is_infinite() {
+            return i64::MAX / 4;
+        }
+        half_height(q, self.shell2.ceil() - 1.0)
+    }
+
+    /// Whether the voxel at offsets (di, dj, dk), inside the wall, is covered by a free
+    /// wall-touching probe.
+    fn covers(&self, di: i64, dj: i64, dk: i64) -> bool {
+        let q = (di * di + dj * dj + dk * dk) as f64;
+        if q < self.shell2 || q == 0.0 {
+            return false;
+        }
+        let c = Vec3::new(di as f64, dj as f64, dk as f64)
+            * (self.r_probe / (q.sqrt() * self.voxel))
+            * self.voxel;
+        !self.cells.any_within(c, self.rb2)
+    }
+}
+
+/// Step 3b: the probe centres that touch three beads at once. Where three beads' exclusion
+/// spheres (radius r_p + h/2) meet, the space of probe centres ends in a corner — above every
+/// lattice triangle of the sheet, the probe sitting in the hollow between its three beads. The
+/// grid's reached centres stop a fraction of a voxel short of such a corner, and the probe ball
+/// there reaches deepest into the hollow, so the dilation alone misses a layer of every hollow:
+/// the larger part of the change on halving the voxel of a crumpled small sheet (docs/density.md,
+/// "Why the small sheet converged slowly"). The corners are computed exactly, for every triple
+/// of beads closer than r_p + h/2 to each other (the sheet's triangles and the contacts between
+/// layers); a corner inside the wall's probe sphere, farther than r_p + h/2 from every other
+/// bead and joined by a free segment to a reached voxel centre of its cell is a reached probe
+/// centre, and its probe ball is added to the void in step 4.
+fn corner_centres(
+    x: &[Vec3],
+    touches: &(impl Fn(&Vec3) -> bool + Sync),
+    rb: f64,
+    v: f64,
+    r_probe: f64,
+    boxed: [Span; 3],
+    state: &[u8],
+) -> Vec<Vec3> {
+    let near: Vec<Vec3> = x.iter().copied().filter(|p| touches(p)).collect();
+    let rb2 = rb * rb;
+    let pair2 = (2.0 * rb).powi(2);
+    // The farthest a joining voxel centre lies from its corner.
+    let join_len = 3f64.sqrt() * JOIN_REACH as f64 * v;
+    // Every bead that can block a corner of bead i (within rb of it) or the segment joining it
+    // (within rb of that) lies within 2·rb + join_len of bead i.
+    let r_nb = 2.0 * rb + join_len;
+    let cells = CellList::new(near.clone(), 2.0 * r_nb);
+    // The corners lie exactly on three spheres: compare with a relative tolerance.
+    let tight = rb2 * (1.0 - 1e-9);
+    let [nx, ny, _] = boxed.map(Span::len);
+    let reached_at = |d: [i64; 3]| -> bool {
+        (0..3).all(|a| boxed[a].contains(d[a]))
+            && state[((d[2] - boxed[2].lo) as usize * ny + (d[1] - boxed[1].lo) as usize) * nx
+                + (d[0] - boxed[0].lo) as usize]
+                == REACHED
+    };
+    let side = 2 * JOIN_REACH;
+    let joined = |c: Vec3, nb: &[(u32, Vec3)]| -> bool {
+        let base = (c / v).floor(); // once per corner
+        (0..side.pow(3)).any(|k| {
+            let d = [0, 1, 2].map(|a| {
+                base[a] as i64 + ((k / side.pow(a as u32)) % side) as i64 + 1 - JOIN_REACH as i64
+            });
+            if !reached_at(d) {
+                return false;
+            }
+            let u = Vec3::new(d[0] as f64, d[1] as f64, d[2] as f64) * v;
+            !nb.iter().any(|&(_, p)| segment_near(u, c - u, p, tight))
+        })
+    };
+    // A bead of a reached corner has a reached voxel centre within rb + join_len of it (the
+    // corner's joined one); the others (buried in a dense ball) are skipped.
+    let r_exp = rb + join_len;
+    let exposed: Vec<bool> = near
+        .par_iter()
+        .map(|p| {
+            let range = |a: usize| {
+                let lo = fast_ceil((p[a] - r_exp) / v).max(boxed[a].lo);
+                let hi = fast_floor((p[a] + r_exp) / v).min(boxed[a].hi);
+                (lo, hi)
+            };
+            let ((klo, khi), (jlo, jhi)) = (range(2), range(1));
+            (klo..=khi).any(|k| {
+                let dz = k as f64 * v - p.z;
+                (jlo..=jhi).any(|j| {
+                    let dy = j as f64 * v - p.y;
+                    let rem = r_exp * r_exp - dz * dz - dy * dy;
+                    if rem < 0.0 {
+                        return false;
+                    }
+                    let lo = fast_ceil((p.x - rem.sqrt()) / v).max(boxed[0].lo);
+                    let hi = fast_floor((p.x + rem.sqrt()) / v).min(boxed[0].hi);
+                    if lo > hi {
+                        return false;
+                    }
+                    let row = ((k - boxed[2].lo) as usize * ny + (j - boxed[1].lo) as usize) * nx;
+                    state[row + (lo - boxed[0].lo) as usize..=row + (hi - boxed[0].lo) as usize]
+                        .contains(&REACHED)
+                })
+            })
+        })
+        .collect();
+    (0..near.len())
+        .into_par_iter()
+        .filter(|&i| exposed[i])
+        .flat_map_iter(|i| {
+            let pi = near[i];
+            // All neighbours within r_nb (the blockers), those after i within 2·rb (the triples).
+            let mut nb: Vec<(u32, Vec3)> = Vec::new();
+            cells.find_within(pi, r_nb * r_nb, |id, p| {
+                nb.push((id, p));
+                false
+            });
+            nb.sort_unstable_by_key(|e| e.0);
+            let later: Vec<Vec3> = nb
+                .iter()
+                .filter(|&&(id, p)| {
+                    id as usize > i && exposed[id as usize] && p.distance_squared(pi) < pair2
+                })
+                .map(|e| e.1)
+                .collect();
+            let mut out = Vec::new();
+            for (a, &pj) in later.iter().enumerate() {
+                for &pk in &later[a + 1..] {
+                    if pj.distance_squared(pk) >= pair2 {
+                        continue;
+                    }
+                    // Circumcentre o and circumradius of the triangle (pi, pj, pk).
+                    let (e1, e2) = (pj - pi, pk - pi);
+                    let n = e1.cross(e2);
+                    let n2 = n.length_squared();
+                    if n2 < 1e-12 {
+                        continue;
+                    }
+                    let o = pi
+                        + (n.cross(e1) * e2.length_squared() + e2.cross(n) * e1.length_squared())
+                            / (2.0 * n2);
+                    let h2 = rb2 - o.distance_squared(pi);
+                    if h2 <= 0.0 {
+                        continue;
+                    }
+                    let up = n * (h2 / n2).sqrt();
+                    for c in [o + up, o - up] {
+                        if c.length() <= r_probe
+                            && !nb.iter().any(|&(_, p)| p.distance_squared(c) < tight)
+                            && joined(c, &nb)
+                        {
+                            out.push(c);
+                        }
+                    }
+                }
+            }
+            out
+        })
+        .collect()
+}
+
+/// A corner is joined to the reached voxel centres of the cube of (2·`JOIN_REACH`)³ voxel
+/// centres around it.
+const JOIN_REACH: usize = 2;
+
+/// Points binned by the voxel offsets along one axis (within `span`) that their balls of radius
+/// `r` reach: for offset d, `get(d)` lists the points with |p_axis − d·v| < r.
+struct Bins {
+    span: Span,
+    start: Vec<u32>,
+    idx: Vec<u32>,
+}
+
+impl Bins {
+    fn new(points: &[Vec3], axis: usize, span: Span, r: f64, v: f64) -> Self {
+        let range = |p: &Vec3| offset_range(p[axis], r, v, span);
+        let mut start = vec![0u32; span.len() + 1];
+        for p in points {
+            let (lo, hi) = range(p);
+            for d in lo..=hi {
+                start[(d - span.lo) as usize + 1] += 1;
+            }
+        }
+        for k in 1..start.len() {
+            start[k] += start[k - 1];
+        }
+        let mut fill = start.clone();
+        let mut idx = vec![0u32; *start.last().unwrap() as usize];
+        for (k, p) in points.iter().enumerate() {
+            let (lo, hi) = range(p);
+            for d in lo..=hi {
+                let b = (d - span.lo) as usize;
+                idx[fill[b] as usize] = k as u32;
+                fill[b] += 1;
+            }
+        }
+        Bins { span, start, idx }
+    }
+
+    fn get(&self, d: i64) -> &[u32] {
+        if !self.span.contains(d) {
+            return &[];
+        }
+        let b = (d - self.span.lo) as usize;
+        &self.idx[self.start[b] as usize..self.start[b + 1] as usize]
+    }
+}
+
+/// Points binned in a dense grid of cubic cells of edge `edge` over their bounding box.
+struct CellList {
+    lo: Vec3,
+    edge: f64,
+    dims: [usize; 3],
+    /// Start of each cell's points in `points` (CSR), one more entry than cells.
+    start: Vec<u32>,
+    points: Vec<Vec3>,
+    /// The index in the input of each of `points`.
+    ids: Vec<u32>,
+}
+
+impl CellList {
+    fn new(pts: Vec<Vec3>, edge: f64) -> Self {
+        let lo = pts
+            .iter()
+            .fold(Vec3::splat(f64::INFINITY), |a, p| a.min(*p));
+        let hi = pts
+            .iter()
+            .fold(Vec3::splat(f64::NEG_INFINITY), |a, p| a.max(*p));
+        if pts.is_empty() {
+            return CellList {
+                lo: Vec3::ZERO,
+                edge,
+                dims: [0; 3],
+                start: vec![0],
+                points: pts,
+                ids: Vec::new(),
+            };
+        }
+        let dims: [usize; 3] = std::array::from_fn(|a| ((hi[a] - lo[a]) / edge) as usize + 1);
+        let cell = |p: &Vec3| -> usize {
+            let i: [usize; 3] =
+                std::array::from_fn(|a| (((p[a] - lo[a]) / edge) as usize).min(dims[a] - 1));
+            (i[2] * dims[1] + i[1]) * dims[0] + i[0]
+        };
+        let mut start = vec![0u32; dims.iter().product::<usize>() + 1];
+        for p in &pts {
+            start[cell(p) + 1] += 1;
+        }
+        for k in 1..start.len() {
+            start[k] += start[k - 1];
+        }
+        let mut fill = start.clone();
+        let mut points = vec![Vec3::ZERO; pts.len()];
+        let mut ids = vec![0u32; pts.len()];
+        for (k, p) in pts.iter().enumerate() {
+            let c = cell(p);
+            points[fill[c] as usize] = *p;
+            ids[fill[c] as usize] = k as u32;
+            fill[c] += 1;
+        }
+        CellList {
+            lo,
+            edge,
+            dims,
+            start,
+            points,
+            ids,
+        }
+    }
+
+    /// Whether a point lies strictly within √`r2` of `c` (√`r2` ≤ edge/2: the two cells per axis
+    /// nearest to `c` hold every such point).
+    fn any_within(&self, c: Vec3, r2: f64) -> bool {
+        self.find_within(c, r2, |_, _| true)
+    }
+
+    /// Calls `f(id, point)` for the points strictly within √`r2` ≤ edge/2 of `c` until it
+    /// returns true; returns whether it did.
+    fn find_within(&self, c: Vec3, r2: f64, mut f: impl FnMut(u32, Vec3) -> bool) -> bool {
+        if self.points.is_empty() {
+            return false;
+        }
+        let mut range = [(0usize, 0usize); 3];
+        for a in 0..3 {
+            let t = (c[a] - self.lo[a]) / self.edge;
+            let first = (t - 0.5).floor();
+            let (lo, hi) = (first.max(0.0), (first + 1.0).min(self.dims[a] as f64 - 1.0));
+            if lo > hi {
+                return false;
+            }
+            range[a] = (lo as usize, hi as usize);
+        }
+        for k in range[2].0..=range[2].1 {
+            for j in range[1].0..=range[1].1 {
+                for i in range[0].0..=range[0].1 {
+                    let cell = (k * self.dims[1] + j) * self.dims[0] + i;
+                    let (s, e) = (self.start[cell] as usize, self.start[cell + 1] as usize);
+                    for (&p, &id) in self.points[s..e].iter().zip(&self.ids[s..e]) {
+                        if p.distance_squared(c) < r2 && f(id, p) {
+                            return true;
+                        }
+                    }
+                }
+            }
+        }
+        false
+    }
 }
 
 /// Exact 1D squared distance transform with saturation (Felzenszwalb & Huttenlocher 2012):
@@ -1439,9 +1831,11 @@ fn window_count(
             }
         }
     });
-    // z pass: per slab of C, the minimum over the slabs within reach, counted in C.
+    // z pass: per slab of C, the minimum over the slabs within reach, the corner balls painted,
+    // counted in C.
     let g: &[u8] = g;
     let kmax = geo.kmax as u8;
+    let corner_bins = Bins::new(geo.corners, 2, czs, geo.probe_radius, geo.voxel);
     let results: Vec<(u64, Vec<u8>)> = (czs.lo..=czs.hi)
         .into_par_iter()
         .map(|dk| {
@@ -1458,6 +1852,20 @@ fn window_count(
                     }
                 }
             }
+            let zk = dk as f64 * geo.voxel;
+            for &c in corner_bins.get(dk) {
+                ball_rows(
+                    geo.corners[c as usize],
+                    zk,
+                    geo.probe_radius,
+                    geo.voxel,
+                    [cxs, cys],
+                    |j, ilo, ihi| {
+                        let r = (j - cys.lo) as usize * cw;
+                        acc[r + (ilo - cxs.lo) as usize..=r + (ihi - cxs.lo) as usize].fill(0);
+                    },
+                );
+            }
             let mut count = 0u64;
             for (jc, dj) in (cys.lo..=cys.hi).enumerate() {
                 let hw = half_height(dk * dk + dj * dj, geo.wall2);
@@ -1468,11 +1876,27 @@ fn window_count(
                 if a > b {
                     continue;
                 }
-                let row = &acc[jc * cw..(jc + 1) * cw];
-                count += row[(a - cxs.lo) as usize..=(b - cxs.lo) as usize]
-                    .iter()
-                    .filter(|&&d| d <= kmax)
-                    .count() as u64;
+                let row = &mut acc[jc * cw..(jc + 1) * cw];
+                // Inside the wall probe's shell the distance decides (a vectorisable count);
+                // the row's ends in the shell are tested one by one.
+                let k_in = geo.wall_probe.inner_half_width(dk * dk + dj * dj);
+                let (ia, ib) = (a.max(-k_in), b.min(k_in));
+                let at = |di: i64| (di - cxs.lo) as usize;
+                if ia <= ib {
+                    count += row[at(ia)..=at(ib)].iter().filter(|&&d| d <= kmax).count() as u64;
+                }
+                let ends = if ia <= ib {
+                    [(a, ia - 1), (ib + 1, b)]
+                } else {
+                    [(a, b), (1, 0)]
+                };
+                for di in ends.into_iter().flat_map(|(lo, hi)| lo..=hi) {
+                    let d = &mut row[at(di)];
+                    if *d > kmax && geo.wall_probe.covers(di, dj, dk) {
+                        *d = 0;
+                    }
+                    count += u64::from(*d <= kmax);
+                }
             }
             let srow = if want_slice && dk == 0 {
                 let mut out = vec![CELL_OUTSIDE; cw * ch];
@@ -1561,9 +1985,29 @@ fn edt_count<T: Cell>(g: &mut [T], geo: &Geometry, want_slice: bool) -> (u64, Op
     // z pass: per y row of C, gather the xz plane of C's x range, transform columns along z,
     // count in C (no write back).
     let g: &[T] = g;
+    let corner_bins = Bins::new(geo.corners, 1, cys, geo.probe_radius, geo.voxel);
+    let czl = czs.len();
     let results: Vec<(u64, Vec<u8>)> = (cys.lo..=cys.hi)
         .into_par_iter()
         .map(|dj| {
+            // The corner balls in this xz plane (z rows, x fastest, over C).
+            let mut painted = vec![false; czl * cw];
+            for &c in corner_bins.get(dj) {
+                let p = geo.corners[c as usize];
+                let swapped = Vec3::new(p.x, p.z, p.y);
+                ball_rows(
+                    swapped,
+                    dj as f64 * geo.voxel,
+                    geo.probe_radius,
+                    geo.voxel,
+                    [cxs, czs],
+                    |k, ilo, ihi| {
+                        let r = (k - czs.lo) as usize * cw;
+                        painted[r + (ilo - cxs.lo) as usize..=r + (ihi - cxs.lo) as usize]
+                            .fill(true);
+                    },
+                );
+            }
             let jb = (dj - bys.lo) as usize;
             let mut plane = vec![0u32; nz * cw];
             for kb in 0..nz {
@@ -1598,13 +2042,19 @@ fn edt_count<T: Cell>(g: &mut [T], geo: &Geometry, want_slice: bool) -> (u64, Op
                 if want_slice {
                     srow[ii] = CELL_OTHER;
                 }
-                if !any {
-                    continue;
+                if any {
+                    fh_1d(&f, &mut o, inf, &mut v, &mut z);
+                } else {
+                    o.fill(inf);
                 }
-                fh_1d(&f, &mut o, inf, &mut v, &mut z);
                 for dk in czs.lo..=czs.hi {
-                    if o[(dk - bzs.lo) as usize] <= geo.kmax && ((q + dk * dk) as f64) <= geo.wall2
+                    let d = &mut o[(dk - bzs.lo) as usize];
+                    if ((q + dk * dk) as f64) <= geo.wall2
+                        && (*d <= geo.kmax
+                            || painted[(dk - czs.lo) as usize * cw + ii]
+                            || geo.wall_probe.covers(di, dj, dk))
                     {
+                        *d = 0;
                         count += 1;
                     }
                 }
@@ -1828,6 +2278,7 @@ mod tests {
             probe_radius: 16.0 * 0.25,
             voxel: 0.25,
             bead_radius: 0.45,
+            corners: false,
         };
         let x = patch(Vec3::new(1.0, 0.5, -0.5), 3.0, 0.8);
         let full = compute(&x, 12.0, &big, false, true).unwrap().0;
@@ -1865,11 +2316,22 @@ mod tests {
             let region = Region { boxed, core, dims };
             let kmax = 5 + (trial % 20) as u32;
             let reach = half_height(0, kmax as f64) as usize;
+            // Corner balls (voxel units), some across C's faces.
+            let corners: Vec<Vec3> = (0..trial % 4)
+                .map(|_| {
+                    Vec3::new(rng.next(), rng.next(), rng.next()) * (2 * m) as f64
+                        - Vec3::splat(m as f64)
+                })
+                .collect();
             let geo = Geometry {
                 region: &region,
                 wall2: ((m as f64) - 0.7).powi(2),
                 kmax,
                 inf: kmax + 1,
+                wall_probe: &WallProbe::none(),
+                corners: &corners,
+                probe_radius: 2.3,
+                voxel: 1.0,
             };
             let density = 0.002 + 0.05 * rng.next();
             let g: Vec<u8> = (0..dims.iter().product::<usize>())
@@ -1931,10 +2393,52 @@ mod tests {
             "no beads: {r:?}; void/voxelized wall - 1 = {:+.5}",
             r.void_volume / r.wall_voxel_volume - 1.0
         );
-        assert!(r.void_volume <= r.wall_voxel_volume);
-        assert!(r.void_volume / r.wall_voxel_volume > 0.995);
+        // Every voxel inside the wall is within r_p of a wall-touching probe or a free centre.
+        assert_eq!(r.void_volume, r.wall_voxel_volume);
         assert!((r.wall_voxel_volume / r.wall_volume - 1.0).abs() < 0.01);
         assert_eq!(r.grid[0] % 2, 1);
+    }
+
+    /// Step 4b's cell list against all beads: a voxel in the shell R − 2r_p ≤ |c| ≤ R is covered
+    /// iff no bead is within r_p + h/2 of (R − r_p)·ĉ.
+    #[test]
+    fn wall_probe_matches_brute_force() {
+        let opts = VoidOptions::for_thickness(H);
+        let r_wall = 9.0;
+        let rb = opts.probe_radius + opts.bead_radius;
+        let mut rng = SplitMix(11);
+        // Beads scattered through the ball, denser near the wall.
+        let beads: Vec<Vec3> = (0..400)
+            .map(|k| {
+                let p = rng.in_ball(1.0);
+                let len = if k % 2 == 0 {
+                    r_wall - 0.45 - 2.0 * rng.next()
+                } else {
+                    r_wall * p.length()
+                };
+                p.normalize_or_zero() * len
+            })
+            .collect();
+        let probe = WallProbe::new(&beads, r_wall, &opts);
+        let m = (r_wall / opts.voxel).ceil() as i64;
+        let (mut covered, mut tested) = (0, 0);
+        for _ in 0..20_000 {
+            let d = [0, 1, 2].map(|_| (rng.next() * (2 * m + 1) as f64) as i64 - m);
+            let c = Vec3::new(d[0] as f64, d[1] as f64, d[2] as f64) * opts.voxel;
+            if c.length() > r_wall || c.length() < r_wall - 2.0 * opts.probe_radius {
+                assert!(c.length() > r_wall || !probe.covers(d[0], d[1], d[2]));
+                continue;
+            }
+            let cp = c * ((r_wall - opts.probe_radius) / c.length());
+            let brute = beads.iter().all(|b| b.distance(cp) >= rb);
+            assert_eq!(probe.covers(d[0], d[1], d[2]), brute, "voxel {d:?}");
+            tested += 1;
+            covered += usize::from(brute);
+        }
+        assert!(
+            tested > 1000 && covered > 100 && covered < tested - 100,
+            "{covered} of {tested}"
+        );
     }
 
     #[test]
@@ -2003,6 +2507,91 @@ mod tests {
         );
         assert!(rel.abs() < 0.01);
         assert!(a.void_volume > 0.0 && a.void_volume < a.wall_voxel_volume);
+    }
+
+    /// A hexagonal patch of the triangular lattice (bond 1) of `rings` rings about `centre`, in
+    /// the plane spanned by `e1` and `e2` (orthonormal).
+    fn lattice_patch(rings: i64, centre: Vec3, e1: Vec3, e2: Vec3) -> Vec<Vec3> {
+        let mut x = Vec::new();
+        for i in -rings..=rings {
+            for j in -rings..=rings {
+                if (i + j).abs() <= rings {
+                    let (a, b) = (i as f64 + 0.5 * j as f64, 3f64.sqrt() / 2.0 * j as f64);
+                    x.push(centre + e1 * a + e2 * b);
+                }
+            }
+        }
+        x
+    }
+
+    /// Step 3b finds every probe centre touching three beads that is free: on a lattice patch
+    /// in open space (all of them reachable), the corners are the free vertices of all bead
+    /// triples, found here by brute force over every triple — two per lattice triangle and those
+    /// of wider triangles at the patch's edge.
+    #[test]
+    fn corners_are_the_free_triple_vertices() {
+        let opts = VoidOptions {
+            corners: true,
+            ..VoidOptions::for_thickness(H)
+        };
+        let rb = opts.probe_radius + opts.bead_radius;
+        let (e1, e2) = (Vec3::new(0.6, 0.8, 0.0), Vec3::new(-0.48, 0.36, 0.8));
+        let x = lattice_patch(3, Vec3::new(0.3, -0.2, 0.1), e1, e2);
+        let r_wall = 9.0;
+        let mut brute = 0u64;
+        for i in 0..x.len() {
+            for j in i + 1..x.len() {
+                for k in j + 1..x.len() {
+                    let (e1, e2) = (x[j] - x[i], x[k] - x[i]);
+                    let n = e1.cross(e2);
+                    let n2 = n.length_squared();
+                    if n2 < 1e-12 {
+                        continue;
+                    }
+                    let o = x[i]
+                        + (n.cross(e1) * e2.length_squared() + e2.cross(n) * e1.length_squared())
+                            / (2.0 * n2);
+                    let h2 = rb * rb - o.distance_squared(x[i]);
+                    if h2 <= 0.0 {
+                        continue;
+                    }
+                    for c in [o + n * (h2 / n2).sqrt(), o - n * (h2 / n2).sqrt()] {
+                        let free = x
+                            .iter()
+                            .all(|p| p.distance_squared(c) >= rb * rb * (1.0 - 1e-9));
+                        brute += u64::from(free && c.length() <= r_wall - opts.probe_radius);
+                    }
+                }
+            }
+        }
+        let triangles = 6 * 3 * 3; // 6·rings² elementary triangles
+        let r = void_volume(&x, r_wall, &opts).unwrap();
+        assert!(brute >= 2 * triangles, "{brute}");
+        assert_eq!(r.corners, brute);
+    }
+
+    /// On the lattice patch the void converges: halving the voxel changes it by less than
+    /// 0.1 % (without the corners of step 3b it moved by ≈ 0.3 %, the hollows' layer).
+    #[test]
+    fn lattice_patch_void_converges() {
+        let (e1, e2) = (Vec3::new(0.6, 0.8, 0.0), Vec3::new(-0.48, 0.36, 0.8));
+        let x = lattice_patch(5, Vec3::new(0.3, -0.2, 0.1), e1, e2);
+        let change = |corners: bool| {
+            let coarse = VoidOptions {
+                corners,
+                ..VoidOptions::for_thickness(H)
+            };
+            let fine = VoidOptions {
+                voxel: H / 8.0,
+                ..coarse
+            };
+            let a = void_volume(&x, 8.0, &coarse).unwrap();
+            let b = void_volume(&x, 8.0, &fine).unwrap();
+            b.void_volume / a.void_volume - 1.0
+        };
+        let (without, with) = (change(false), change(true));
+        println!("lattice patch, h/4 -> h/8: {without:+.5} without corners, {with:+.5} with");
+        assert!(with.abs() < without.abs(), "{with} vs {without}");
     }
 
     #[test]
@@ -2265,6 +2854,7 @@ mod tests {
             probe_radius: opts.probe_radius * s,
             voxel: opts.voxel * s,
             bead_radius: opts.bead_radius * s,
+            corners: false,
         };
         let b = void_volume(&y, 8.0 * s, &scaled).unwrap();
         assert!((a.void_volume - b.void_volume / s.powi(3)).abs() < 1e-6 * a.void_volume);
@@ -2273,6 +2863,7 @@ mod tests {
             probe_radius: 16.0 * 0.25,
             voxel: 0.25,
             bead_radius: 0.45,
+            corners: false,
         };
         let r = void_volume(&[], 8.0, &big).unwrap();
         assert!(r.void_volume <= r.wall_voxel_volume);
