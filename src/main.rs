@@ -96,7 +96,7 @@ enum Command {
         #[arg(long)]
         voxel_check: bool,
         /// Add the exact probe positions touching three beads to the void (faster convergence
-        /// with the voxel, ≈ 0.1–0.5 s more per 62k-bead snapshot; docs/density.md).
+        /// with the voxel, ≈ 0.4–0.9 s more per 62k-bead snapshot; docs/density.md).
         #[arg(long)]
         corners: bool,
     },

@@ -62,7 +62,9 @@
 //! otherwise two or four bytes per voxel, plus 4n² bytes for the columns. Every step runs in
 //! parallel but the union–find over the free runs of the flood fill. With `CRUMPLE_LOG=crumple::analysis::void=debug` each
 //! call logs its box and the seconds of its phases. Figures: docs/performance.md, "D2 analysis
-//! cost".
+//! cost". The corners (3b) add O(N_exposed·n_nb²) for the triples (n_nb the beads within
+//! 2(r_p + h/2), about 15 after a bead in a sheet) and one painted probe ball per corner:
+//! 0.4–0.9 s per paper-size snapshot (247 172 corners on the flat sheet), so they are opt-in.
 //!
 //! # Errors
 //! [`void_volume`] and [`void_cross_section`] return [`VoidError`] for non-positive or non-finite
@@ -106,7 +108,7 @@ pub struct VoidOptions {
     /// Bead radius (h/2).
     pub bead_radius: f64,
     /// Add the exact probe centres touching three beads (step 3b; `crumple analyze --corners`):
-    /// the void converges faster with the voxel, at a cost of ≈ 0.1–0.5 s per 62k-bead snapshot.
+    /// the void converges faster with the voxel, at a cost of ≈ 0.4–0.9 s per 62k-bead snapshot (docs/density.md).
     #[serde(default)]
     pub corners: bool,
 }
@@ -1378,7 +1380,6 @@ struct WallProbe {
     shell2: f64,
     /// R − r_p, in length units.
     r_probe: f64,
-    voxel: f64,
     /// r_p + h/2, squared.
     rb2: f64,
     /// Beads within r_p + h/2 of the sphere R − r_p, binned in cubic cells of edge 2(r_p + h/2)
@@ -1399,7 +1400,6 @@ impl WallProbe {
         WallProbe {
             shell2: shell_in * shell_in,
             r_probe,
-            voxel: opts.voxel,
             rb2: rb * rb,
             cells: CellList::new(near, 2.0 * rb),
         }
@@ -1411,7 +1411,6 @@ impl WallProbe {
         WallProbe {
             shell2: f64::INFINITY,
             r_probe: 0.0,
-            voxel: 1.0,
             rb2: 0.0,
             cells: CellList::new(Vec::new(), 1.0),
         }
@@ -1433,9 +1432,7 @@ impl WallProbe {
         if q < self.shell2 || q == 0.0 {
             return false;
         }
-        let c = Vec3::new(di as f64, dj as f64, dk as f64)
-            * (self.r_probe / (q.sqrt() * self.voxel))
-            * self.voxel;
+        let c = Vec3::new(di as f64, dj as f64, dk as f64) * (self.r_probe / q.sqrt());
         !self.cells.any_within(c, self.rb2)
     }
 }
