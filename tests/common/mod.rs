@@ -79,8 +79,14 @@ pub fn run_killed_and_resumed(
         let mut cmd = std::process::Command::new(bin);
         cmd.args(["--threads", "2", "run"])
             .env("CRUMPLE_LOG", "warn");
-        if k == 0 {
-            cmd.arg(cfg).arg("--out").arg(out).arg("--quiet");
+        // A kill before the step-0 checkpoint was complete leaves nothing to resume (the run
+        // says so): start afresh then.
+        if k == 0 || crumple::run::list_checkpoints(out).is_empty() {
+            cmd.arg(cfg)
+                .arg("--out")
+                .arg(out)
+                .arg("--force")
+                .arg("--quiet");
         } else {
             cmd.arg("--resume").arg(out).arg("--quiet");
         }
@@ -92,6 +98,10 @@ pub fn run_killed_and_resumed(
         }
         child.wait().unwrap();
     }
+    assert!(
+        !crumple::run::list_checkpoints(out).is_empty(),
+        "every run was killed before its step-0 checkpoint"
+    );
     let st = std::process::Command::new(bin)
         .args(["--threads", "1", "run", "--resume"])
         .arg(out)
