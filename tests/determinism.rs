@@ -231,14 +231,10 @@ fn a_run_resumed_from_its_step_zero_checkpoint_matches() {
         std::fs::remove_file(p).unwrap();
     }
     std::fs::write(&first, saved).unwrap();
-    let st = bin()
-        .args(["--threads", "1", "run", "--resume"])
-        .arg(&cut)
-        .arg("--quiet")
-        .env("CRUMPLE_LOG", "warn")
-        .status()
-        .unwrap();
-    assert!(st.success(), "the resume from step 0 failed");
+    assert!(
+        common::resume_cli(env!("CARGO_BIN_EXE_crumple"), &cut, 1),
+        "the resume from step 0 failed"
+    );
     assert_same(&whole, &cut);
 }
 

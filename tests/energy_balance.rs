@@ -2,6 +2,8 @@
 //! the sheet's energy plus the heat taken by the thermostat and the displacement limit,
 //! w_wall = Δe_total + q_bath + q_limit + q_plastic, up to the integrator's O(dt²) error.
 
+mod common;
+
 use crumple::config::Config;
 use crumple::run::Simulation;
 
@@ -280,14 +282,7 @@ fn a_version_2_checkpoint_resumes_with_unknown_accounting() {
         .map(|l| l + "\n")
         .collect();
     std::fs::write(old.join("thermo.csv"), text).unwrap();
-    let st = bin()
-        .args(["--threads", "1", "run", "--resume"])
-        .arg(&old)
-        .arg("--quiet")
-        .env("CRUMPLE_LOG", "warn")
-        .status()
-        .unwrap();
-    assert!(st.success());
+    assert!(common::resume_cli(env!("CARGO_BIN_EXE_crumple"), &old, 1));
 
     let (head2, rows2) = table(&old.join("thermo.csv"));
     assert_eq!(head2, head);

@@ -246,14 +246,7 @@ fn killed_mid_level_and_resumed_matches_the_uninterrupted_run() {
         text.replace("max_steps = 17000\n", ""),
     )
     .unwrap();
-    let st = bin()
-        .args(["--threads", "2", "run", "--resume"])
-        .arg(&split)
-        .arg("--quiet")
-        .env("CRUMPLE_LOG", "warn")
-        .status()
-        .unwrap();
-    assert!(st.success());
+    assert!(common::resume_cli(env!("CARGO_BIN_EXE_crumple"), &split, 2));
     for name in ["thermo.csv", "levels.csv"] {
         let same =
             std::fs::read(whole.join(name)).unwrap() == std::fs::read(split.join(name)).unwrap();

@@ -354,10 +354,26 @@ fn ball_rows(
     spans: [Span; 2],
     mut row: impl FnMut(i64, i64, i64),
 ) {
+    ball_rows_until(p, z, rb, v, spans, |j, ilo, ihi| {
+        row(j, ilo, ihi);
+        false
+    });
+}
+
+/// As [`ball_rows`], stopping at the first row for which `row` returns true; returns whether
+/// one did.
+fn ball_rows_until(
+    p: Vec3,
+    z: f64,
+    rb: f64,
+    v: f64,
+    spans: [Span; 2],
+    mut row: impl FnMut(i64, i64, i64) -> bool,
+) -> bool {
     let dz = z - p.z;
     let rem_z = rb * rb - dz * dz;
     if rem_z <= 0.0 {
-        return;
+        return false;
     }
     let (jlo, jhi) = offset_range(p.y, rem_z.sqrt(), v, spans[1]);
     for j in jlo..=jhi {
@@ -377,10 +393,11 @@ fn ball_rows(
         while ihi >= ilo && !inside(ihi) {
             ihi -= 1;
         }
-        if ilo <= ihi {
-            row(j, ilo, ihi);
+        if ilo <= ihi && row(j, ilo, ihi) {
+            return true;
         }
     }
+    false
 }
 
 /// Largest k ≥ 0 with q + k² ≤ r2 (compared as f64, like every radius test here), or −1 if
@@ -536,29 +553,8 @@ fn compute(
     let [bxs, bys, bzs] = region.boxed;
 
     // --- Step 2: free probe centres. Beads binned by the z slabs they touch. ---
-    let mut bin_count = vec![0usize; nz + 1];
-    let slab_range = |p: &Vec3| offset_range(p.z, rb, v, bzs);
-    for p in x.iter().filter(|p| touches(p)) {
-        let (lo, hi) = slab_range(p);
-        for k in lo..=hi {
-            bin_count[(k - bzs.lo) as usize + 1] += 1;
-        }
-    }
-    for k in 0..nz {
-        bin_count[k + 1] += bin_count[k];
-    }
-    let mut bins = vec![0u32; bin_count[nz]];
-    {
-        let mut fill = bin_count.clone();
-        for (b, p) in x.iter().enumerate().filter(|(_, p)| touches(p)) {
-            let (lo, hi) = slab_range(p);
-            for k in lo..=hi {
-                let kb = (k - bzs.lo) as usize;
-                bins[fill[kb]] = b as u32;
-                fill[kb] += 1;
-            }
-        }
-    }
+    let near: Vec<Vec3> = x.iter().copied().filter(|p| touches(p)).collect();
+    let bins = Bins::new(&near, 2, bzs, rb, v);
     let mut state = vec![BLOCKED; nx * ny * nz];
     state
         .par_chunks_mut(nxy)
@@ -578,8 +574,8 @@ fn compute(
                 }
             }
             let zk = dk as f64 * v;
-            for &b in &bins[bin_count[kb]..bin_count[kb + 1]] {
-                ball_rows(x[b as usize], zk, rb, v, [bxs, bys], |j, ilo, ihi| {
+            for &b in bins.get(dk) {
+                ball_rows(near[b as usize], zk, rb, v, [bxs, bys], |j, ilo, ihi| {
                     let jr = (j - bys.lo) as usize * nx;
                     slab[jr + (ilo - bxs.lo) as usize..=jr + (ihi - bxs.lo) as usize].fill(BLOCKED);
                 });
@@ -665,7 +661,7 @@ fn compute(
     drop(cut);
     let t_corners = clock.elapsed().as_secs_f64();
     let corners = if opts.corners {
-        corner_centres(x, &touches, rb, v, r_probe, region.boxed, &state)
+        corner_centres(&near, rb, v, r_probe, region.boxed, &state)
     } else {
         Vec::new()
     };
@@ -1444,20 +1440,19 @@ impl WallProbe {
 /// there reaches deepest into the hollow, so the dilation alone misses a layer of every hollow:
 /// the larger part of the change on halving the voxel of a crumpled small sheet (docs/density.md,
 /// "Why the small sheet converged slowly"). The corners are computed exactly, for every triple
-/// of beads closer than r_p + h/2 to each other (the sheet's triangles and the contacts between
-/// layers); a corner inside the wall's probe sphere, farther than r_p + h/2 from every other
-/// bead and joined by a free segment to a reached voxel centre of its cell is a reached probe
-/// centre, and its probe ball is added to the void in step 4.
+/// of `near` beads (those touching the wall's inside) closer than 2(r_p + h/2) to each other
+/// pairwise (the sheet's triangles and the contacts between layers) with a reached voxel centre
+/// near each; a corner inside the wall's probe sphere, farther than r_p + h/2 from every other
+/// bead and joined by a free segment to a reached voxel centre of the (2·`JOIN_REACH`)³ around
+/// it is a reached probe centre, and its probe ball is added to the void in step 4.
 fn corner_centres(
-    x: &[Vec3],
-    touches: &(impl Fn(&Vec3) -> bool + Sync),
+    near: &[Vec3],
     rb: f64,
     v: f64,
     r_probe: f64,
     boxed: [Span; 3],
     state: &[u8],
 ) -> Vec<Vec3> {
-    let near: Vec<Vec3> = x.iter().copied().filter(|p| touches(p)).collect();
     let rb2 = rb * rb;
     let pair2 = (2.0 * rb).powi(2);
     // The farthest a joining voxel centre lies from its corner.
@@ -1465,7 +1460,7 @@ fn corner_centres(
     // Every bead that can block a corner of bead i (within rb of it) or the segment joining it
     // (within rb of that) lies within 2·rb + join_len of bead i.
     let r_nb = 2.0 * rb + join_len;
-    let cells = CellList::new(near.clone(), 2.0 * r_nb);
+    let cells = CellList::new(near.to_vec(), 2.0 * r_nb);
     // The corners lie exactly on three spheres: compare with a relative tolerance.
     let tight = rb2 * (1.0 - 1e-9);
     let [nx, ny, _] = boxed.map(Span::len);
@@ -1495,29 +1490,21 @@ fn corner_centres(
     let exposed: Vec<bool> = near
         .par_iter()
         .map(|p| {
-            let range = |a: usize| {
-                let lo = fast_ceil((p[a] - r_exp) / v).max(boxed[a].lo);
-                let hi = fast_floor((p[a] + r_exp) / v).min(boxed[a].hi);
-                (lo, hi)
-            };
-            let ((klo, khi), (jlo, jhi)) = (range(2), range(1));
+            let (klo, khi) = offset_range(p.z, r_exp, v, boxed[2]);
             (klo..=khi).any(|k| {
-                let dz = k as f64 * v - p.z;
-                (jlo..=jhi).any(|j| {
-                    let dy = j as f64 * v - p.y;
-                    let rem = r_exp * r_exp - dz * dz - dy * dy;
-                    if rem < 0.0 {
-                        return false;
-                    }
-                    let lo = fast_ceil((p.x - rem.sqrt()) / v).max(boxed[0].lo);
-                    let hi = fast_floor((p.x + rem.sqrt()) / v).min(boxed[0].hi);
-                    if lo > hi {
-                        return false;
-                    }
-                    let row = ((k - boxed[2].lo) as usize * ny + (j - boxed[1].lo) as usize) * nx;
-                    state[row + (lo - boxed[0].lo) as usize..=row + (hi - boxed[0].lo) as usize]
-                        .contains(&REACHED)
-                })
+                ball_rows_until(
+                    *p,
+                    k as f64 * v,
+                    r_exp,
+                    v,
+                    [boxed[0], boxed[1]],
+                    |j, lo, hi| {
+                        let row =
+                            ((k - boxed[2].lo) as usize * ny + (j - boxed[1].lo) as usize) * nx;
+                        state[row + (lo - boxed[0].lo) as usize..=row + (hi - boxed[0].lo) as usize]
+                            .contains(&REACHED)
+                    },
+                )
             })
         })
         .collect();
@@ -1532,7 +1519,6 @@ fn corner_centres(
                 nb.push((id, p));
                 false
             });
-            nb.sort_unstable_by_key(|e| e.0);
             let later: Vec<Vec3> = nb
                 .iter()
                 .filter(|&&(id, p)| {

@@ -63,6 +63,19 @@ pub fn run_cli(bin: &str, dir: &std::path::Path, config: &str) -> std::path::Pat
     run
 }
 
+/// Runs `crumple --threads THREADS run --resume dir --quiet` (the binary `bin`); whether it
+/// succeeded.
+pub fn resume_cli(bin: &str, dir: &std::path::Path, threads: usize) -> bool {
+    std::process::Command::new(bin)
+        .args(["--threads", &threads.to_string(), "run", "--resume"])
+        .arg(dir)
+        .arg("--quiet")
+        .env("CRUMPLE_LOG", "warn")
+        .status()
+        .unwrap()
+        .success()
+}
+
 /// Runs `crumple run cfg --out out` (the binary `bin`, two threads), SIGKILLing it at each of
 /// `fracs` of `full` (the uninterrupted run's wall time) and resuming each time, then lets a last
 /// resume (one thread) finish it. Returns how many runs were really killed, so that a caller can
@@ -102,13 +115,6 @@ pub fn run_killed_and_resumed(
         !crumple::run::list_checkpoints(out).is_empty(),
         "every run was killed before its step-0 checkpoint"
     );
-    let st = std::process::Command::new(bin)
-        .args(["--threads", "1", "run", "--resume"])
-        .arg(out)
-        .arg("--quiet")
-        .env("CRUMPLE_LOG", "warn")
-        .status()
-        .unwrap();
-    assert!(st.success(), "the last resume failed");
+    assert!(resume_cli(bin, out, 1), "the last resume failed");
     kills
 }
