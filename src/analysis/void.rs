@@ -400,6 +400,47 @@ fn ball_rows_until(
     false
 }
 
+/// The cells of the plane at offset `k` (along `axes[2]`) inside a corner's probe ball, row by
+/// row along `axes[0]`, for the rows `axes[1]` in `spans[1]`: `row(j, ilo, ihi)` with the cells
+/// whose centres lie within r of p, as |dx|/v ≤ √(r² − (dy² + dz²))/v (d = c − p) rounds. The
+/// expression is symmetric in the two plane axes, so the window and the Felzenszwalb paths,
+/// which cut the ball along different axes, paint the same cells. One square root, no division
+/// and no branch on the row's ends: the corner balls are the most numerous balls of the void.
+fn corner_rows(
+    p: Vec3,
+    axes: [usize; 3],
+    k: i64,
+    r: f64,
+    v: f64,
+    spans: [Span; 2],
+    mut row: impl FnMut(i64, i64, i64),
+) {
+    let inv = 1.0 / v;
+    let dz = k as f64 * v - p[axes[2]];
+    let dz2 = dz * dz;
+    let rem_z = r * r - dz2;
+    if rem_z <= 0.0 {
+        return;
+    }
+    let (px, py) = (p[axes[0]], p[axes[1]]);
+    let wz = rem_z.sqrt() * inv;
+    let jlo = (fast_floor(py * inv - wz) - 1).max(spans[1].lo);
+    let jhi = (fast_ceil(py * inv + wz) + 1).min(spans[1].hi);
+    for j in jlo..=jhi {
+        let dy = j as f64 * v - py;
+        let rem = r * r - (dy * dy + dz2);
+        if rem <= 0.0 {
+            continue;
+        }
+        let w = rem.sqrt() * inv;
+        let ilo = fast_ceil(px * inv - w).max(spans[0].lo);
+        let ihi = fast_floor(px * inv + w).min(spans[0].hi);
+        if ilo <= ihi {
+            row(j, ilo, ihi);
+        }
+    }
+}
+
 /// Largest k ≥ 0 with q + k² ≤ r2 (compared as f64, like every radius test here), or −1 if
 /// q > r2: the half-height of the column at squared in-plane offset q of the discrete ball r2.
 fn half_height(q: i64, r2: f64) -> i64 {
@@ -1460,7 +1501,7 @@ fn corner_centres(
     // Every bead that can block a corner of bead i (within rb of it) or the segment joining it
     // (within rb of that) lies within 2·rb + join_len of bead i.
     let r_nb = 2.0 * rb + join_len;
-    let cells = CellList::new(near.to_vec(), 2.0 * r_nb);
+    let cells = CellList::new(near.to_vec(), r_nb);
     // The corners lie exactly on three spheres: compare with a relative tolerance.
     let tight = rb2 * (1.0 - 1e-9);
     let [nx, ny, _] = boxed.map(Span::len);
@@ -1470,13 +1511,56 @@ fn corner_centres(
                 + (d[0] - boxed[0].lo) as usize]
                 == REACHED
     };
-    let side = 2 * JOIN_REACH;
+    // Whether a bead of `close` is within rb of c; the blocker found is moved to the front,
+    // since the corners tried one after the other are near each other.
+    let blocked = |close: &mut [Vec3], c: Vec3| -> bool {
+        match close.iter().position(|p| p.distance_squared(c) < tight) {
+            Some(b) => {
+                close.swap(0, b);
+                true
+            }
+            None => false,
+        }
+    };
+    // Whether one bead of `close` is within rb of every point at rb from both pi and pj (the
+    // farthest point of that circle from bead p is at |w|² + ρ² + 2ρ|w⊥|, w = p − the circle's
+    // centre), with a margin so that every corner computed on the circle is `blocked` by it.
+    let covered2 = tight * (1.0 - 1e-9);
+    let ring_covered = |close: &mut [Vec3], pi: Vec3, pj: Vec3| -> bool {
+        let m = (pi + pj) * 0.5;
+        let axis = pj - pi;
+        let a2 = axis.length_squared();
+        let rho2 = rb2 - 0.25 * a2;
+        if rho2 <= 0.0 {
+            return false;
+        }
+        match close.iter().position(|&p| {
+            let w = p - m;
+            let w2 = w.length_squared();
+            let wa = w.dot(axis);
+            let perp2 = (w2 - wa * wa / a2).max(0.0);
+            // |w|² + ρ² + 2ρ|w⊥| < covered2, without the square root when it cannot hold.
+            let rest = covered2 - w2 - rho2;
+            rest > 0.0 && 4.0 * rho2 * perp2 < rest * rest
+        }) {
+            Some(b) => {
+                close.swap(0, b);
+                true
+            }
+            None => false,
+        }
+    };
+    // The (2·JOIN_REACH)³ voxel offsets from ⌊c/v⌋, nearest to c's voxel cube first: the
+    // nearest are the likeliest joined.
+    let side = 2 * JOIN_REACH as i64;
+    let mut offsets: Vec<[i64; 3]> = (0..side.pow(3))
+        .map(|k| [0, 1, 2].map(|a| (k / side.pow(a)) % side + 1 - JOIN_REACH as i64))
+        .collect();
+    offsets.sort_by_key(|o| o.iter().map(|&t| (2 * t - 1).pow(2)).sum::<i64>());
     let joined = |c: Vec3, nb: &[(u32, Vec3)]| -> bool {
         let base = (c / v).floor(); // once per corner
-        (0..side.pow(3)).any(|k| {
-            let d = [0, 1, 2].map(|a| {
-                base[a] as i64 + ((k / side.pow(a as u32)) % side) as i64 + 1 - JOIN_REACH as i64
-            });
+        offsets.iter().any(|off| {
+            let d = [0, 1, 2].map(|a| base[a] as i64 + off[a]);
             if !reached_at(d) {
                 return false;
             }
@@ -1487,9 +1571,44 @@ fn corner_centres(
     // A bead of a reached corner has a reached voxel centre within rb + join_len of it (the
     // corner's joined one); the others (buried in a dense ball) are skipped.
     let r_exp = rb + join_len;
+    // Blocks of EXPOSE_BLOCK³ voxels holding a reached one: a bead whose ball meets none is
+    // buried without the scan of its ball's rows (most beads of a dense ball).
+    let nb_blocks = [nx, ny, boxed[2].len()].map(|n| n.div_ceil(EXPOSE_BLOCK));
+    let block_reached: Vec<bool> = (0..nb_blocks[2])
+        .into_par_iter()
+        .flat_map_iter(|bk| {
+            let mut flags = vec![false; nb_blocks[0] * nb_blocks[1]];
+            let k_end = ((bk + 1) * EXPOSE_BLOCK).min(boxed[2].len());
+            for k in bk * EXPOSE_BLOCK..k_end {
+                for j in 0..ny {
+                    let row = &state[(k * ny + j) * nx..][..nx];
+                    let f = &mut flags[(j / EXPOSE_BLOCK) * nb_blocks[0]..][..nb_blocks[0]];
+                    for (flag, chunk) in f.iter_mut().zip(row.chunks(EXPOSE_BLOCK)) {
+                        *flag |= has_reached(chunk);
+                    }
+                }
+            }
+            flags
+        })
+        .collect();
+    let near_reached = |p: Vec3| -> bool {
+        let range = |a: usize| {
+            let (lo, hi) = offset_range(p[a], r_exp, v, boxed[a]);
+            let b = |d: i64| (d - boxed[a].lo) as usize / EXPOSE_BLOCK;
+            b(lo)..=b(hi)
+        };
+        range(2).any(|bk| {
+            range(1).any(|bj| {
+                range(0).any(|bi| block_reached[(bk * nb_blocks[1] + bj) * nb_blocks[0] + bi])
+            })
+        })
+    };
     let exposed: Vec<bool> = near
         .par_iter()
         .map(|p| {
+            if !near_reached(*p) {
+                return false;
+            }
             let (klo, khi) = offset_range(p.z, r_exp, v, boxed[2]);
             (klo..=khi).any(|k| {
                 ball_rows_until(
@@ -1526,6 +1645,18 @@ fn corner_centres(
                 })
                 .map(|e| e.1)
                 .collect();
+            // A bead within rb of a corner (which is at rb from bead i) lies within 2·rb of i.
+            let mut close: Vec<Vec3> = nb
+                .iter()
+                .filter(|&&(_, p)| p.distance_squared(pi) < pair2)
+                .map(|e| e.1)
+                .collect();
+            // A pair (i, j) whose circle of points at rb from both lies wholly within rb of one
+            // bead has no free corner: its beads j are dropped before the triples.
+            let later: Vec<Vec3> = later
+                .into_iter()
+                .filter(|&pj| !ring_covered(&mut close, pi, pj))
+                .collect();
             let mut out = Vec::new();
             for (a, &pj) in later.iter().enumerate() {
                 for &pk in &later[a + 1..] {
@@ -1548,10 +1679,7 @@ fn corner_centres(
                     }
                     let up = n * (h2 / n2).sqrt();
                     for c in [o + up, o - up] {
-                        if c.length() <= r_probe
-                            && !nb.iter().any(|&(_, p)| p.distance_squared(c) < tight)
-                            && joined(c, &nb)
-                        {
+                        if c.length() <= r_probe && !blocked(&mut close, c) && joined(c, &nb) {
                             out.push(c);
                         }
                     }
@@ -1561,6 +1689,21 @@ fn corner_centres(
         })
         .collect()
 }
+
+/// Whether a chunk of at most 8 states holds a REACHED one, 8 bytes at a time (the exposure
+/// blocks scan the whole box).
+fn has_reached(chunk: &[u8]) -> bool {
+    if let Ok(b) = <[u8; 8]>::try_from(chunk) {
+        // A zero byte of x = word ^ REACHED·0x0101…: the classic (x − 0x01…) & !x & 0x80… test.
+        let x = u64::from_ne_bytes(b) ^ (REACHED as u64 * 0x0101_0101_0101_0101);
+        (x.wrapping_sub(0x0101_0101_0101_0101) & !x & 0x8080_8080_8080_8080) != 0
+    } else {
+        chunk.contains(&REACHED)
+    }
+}
+
+/// Edge in voxels of the blocks by which the corners' exposure test skips buried beads.
+const EXPOSE_BLOCK: usize = 8;
 
 /// A corner is joined to the reached voxel centres of the cube of (2·`JOIN_REACH`)³ voxel
 /// centres around it.
@@ -1671,23 +1814,23 @@ impl CellList {
         }
     }
 
-    /// Whether a point lies strictly within √`r2` of `c` (√`r2` ≤ edge/2: the two cells per axis
-    /// nearest to `c` hold every such point).
+    /// Whether a point lies strictly within √`r2` of `c`.
     fn any_within(&self, c: Vec3, r2: f64) -> bool {
         self.find_within(c, r2, |_, _| true)
     }
 
-    /// Calls `f(id, point)` for the points strictly within √`r2` ≤ edge/2 of `c` until it
+    /// Calls `f` on the points strictly within √`r2` of `c` (with their input index) until it
     /// returns true; returns whether it did.
     fn find_within(&self, c: Vec3, r2: f64, mut f: impl FnMut(u32, Vec3) -> bool) -> bool {
         if self.points.is_empty() {
             return false;
         }
+        let r = r2.sqrt();
         let mut range = [(0usize, 0usize); 3];
         for a in 0..3 {
-            let t = (c[a] - self.lo[a]) / self.edge;
-            let first = (t - 0.5).floor();
-            let (lo, hi) = (first.max(0.0), (first + 1.0).min(self.dims[a] as f64 - 1.0));
+            let lo = (fast_floor((c[a] - r - self.lo[a]) / self.edge) as f64).max(0.0);
+            let hi = (fast_floor((c[a] + r - self.lo[a]) / self.edge) as f64)
+                .min(self.dims[a] as f64 - 1.0);
             if lo > hi {
                 return false;
             }
@@ -1835,11 +1978,11 @@ fn window_count(
                     }
                 }
             }
-            let zk = dk as f64 * geo.voxel;
             for &c in corner_bins.get(dk) {
-                ball_rows(
+                corner_rows(
                     geo.corners[c as usize],
-                    zk,
+                    [0, 1, 2],
+                    dk,
                     geo.probe_radius,
                     geo.voxel,
                     [cxs, cys],
@@ -1976,11 +2119,10 @@ fn edt_count<T: Cell>(g: &mut [T], geo: &Geometry, want_slice: bool) -> (u64, Op
             // The corner balls in this xz plane (z rows, x fastest, over C).
             let mut painted = vec![false; czl * cw];
             for &c in corner_bins.get(dj) {
-                let p = geo.corners[c as usize];
-                let swapped = Vec3::new(p.x, p.z, p.y);
-                ball_rows(
-                    swapped,
-                    dj as f64 * geo.voxel,
+                corner_rows(
+                    geo.corners[c as usize],
+                    [0, 2, 1],
+                    dj,
                     geo.probe_radius,
                     geo.voxel,
                     [cxs, czs],
