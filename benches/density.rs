@@ -15,7 +15,8 @@
 //!   paper's R0 = 130 one), named by step.
 //!
 //! `cargo bench --bench density` (all), `cargo bench --bench density -- flat` (a filter);
-//! `RAYON_NUM_THREADS=1 cargo bench --bench density` for one thread.
+//! `RAYON_NUM_THREADS=1 cargo bench --bench density` for one thread; `CRUMPLE_D2_CORNERS=1` or
+//! `=0` turns the void's exact corners (`VoidOptions::corners`) on or off instead of the default.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use crumple::analysis::void::{void_volume, VoidOptions};
@@ -108,10 +109,17 @@ fn density(c: &mut Criterion) {
     let flat = Simulation::new(&cfg).expect("the R0 = 130 sheet");
     let h = cfg.h();
     let r0 = cfg.sheet.r0;
-    let opts = VoidOptions::for_thickness(h);
+    let mut opts = VoidOptions::for_thickness(h);
+    match std::env::var("CRUMPLE_D2_CORNERS").as_deref() {
+        Ok("1") => opts.corners = true,
+        Ok("0") => opts.corners = false,
+        Ok(other) => panic!("CRUMPLE_D2_CORNERS={other}: use 1 or 0"),
+        Err(_) => {}
+    }
     let triangles = flat.sys.sheet.topology.triangles.clone();
     let beads = flat.sys.x.len();
-    let mut g = c.benchmark_group(format!("d2 ({beads} beads, voxel h/4)"));
+    let corners = if opts.corners { ", corners" } else { "" };
+    let mut g = c.benchmark_group(format!("d2 ({beads} beads, voxel h/4{corners})"));
     g.sample_size(10)
         .warm_up_time(Duration::from_secs(1))
         .measurement_time(Duration::from_secs(5));

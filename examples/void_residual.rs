@@ -1,11 +1,11 @@
 //! Where the void grows when the voxel is halved: the diagnostic behind docs/density.md,
 //! "Why the small sheet converges slowly".
 //!
-//!     cargo run --release --example void_residual -- STATE [VOXEL] [--corners]
+//!     cargo run --release --example void_residual -- STATE [VOXEL] [--no-corners]
 //!
 //! STATE is a snapshot or checkpoint (its wall radius is used), VOXEL the coarse voxel (default
-//! h/4 = 0.225; r_p = 1, bead radius 0.45 as `crumple analyze`'s defaults); `--corners` adds the
-//! void's exact three-bead corners (`crumple analyze --corners`). The z = 0 cross-sections
+//! h/4 = 0.225; r_p = 1, bead radius 0.45 as `crumple analyze`'s defaults); `--no-corners` leaves
+//! out the void's exact three-bead corners (`crumple analyze --no-corners`). The z = 0 cross-sections
 //! at VOXEL and VOXEL/2 are compared on the coarse cells (every coarse cell centre is a fine one).
 //! Each cell void on the fine grid only is classified by the exact distance to the nearest free
 //! probe centre, found among the probe positions that touch the wall, one bead, two beads (their
@@ -105,13 +105,13 @@ fn nearest_free(x: Vec3, beads: &[Vec3], r_wall: f64) -> (f64, &'static str) {
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
     let Some(path) = args.get(1) else {
-        return Err("usage: void_residual STATE [VOXEL] [--corners]".into());
+        return Err("usage: void_residual STATE [VOXEL] [--no-corners]".into());
     };
     let s = SavedState::read(std::path::Path::new(path))?;
-    let corners = args.iter().any(|a| a == "--corners");
+    let corners = !args.iter().any(|a| a == "--no-corners");
     let voxel: f64 = args
         .get(2)
-        .filter(|a| *a != "--corners")
+        .filter(|a| *a != "--no-corners")
         .map_or(Ok(0.225), |v| v.parse())?;
     let r = s.protocol.radius;
     let coarse = VoidOptions {

@@ -95,10 +95,11 @@ enum Command {
         /// Also recompute every snapshot's void with half the voxel (analysis/voxel_check.csv).
         #[arg(long)]
         voxel_check: bool,
-        /// Add the exact probe positions touching three beads to the void (faster convergence
-        /// with the voxel, ≈ 0.4–0.9 s more per 62k-bead snapshot; docs/density.md).
+        /// Leave out the void's exact probe positions touching three beads (faster by
+        /// ≈ 0.1–0.6 s per 62k-bead snapshot, but the void converges more slowly with the voxel;
+        /// docs/density.md).
         #[arg(long)]
-        corners: bool,
+        no_corners: bool,
     },
     /// Export a config, or a state of a run, for another code.
     Export {
@@ -389,7 +390,7 @@ fn command(command: Command) -> Result<String> {
             fit_range,
             whole_range,
             voxel_check,
-            corners,
+            no_corners,
         } => {
             use crumple::analysis::report::{analyze, parse_range, AnalyzeOptions};
             let region = match &fit_range {
@@ -411,7 +412,7 @@ fn command(command: Command) -> Result<String> {
                 region,
                 whole_range,
                 voxel_check,
-                corners,
+                corners: !no_corners,
                 boots: 1000,
             })?;
         }

@@ -107,21 +107,23 @@ pub struct VoidOptions {
     pub voxel: f64,
     /// Bead radius (h/2).
     pub bead_radius: f64,
-    /// Add the exact probe centres touching three beads (step 3b; `crumple analyze --corners`):
-    /// the void converges faster with the voxel, at a cost of ≈ 0.4–0.9 s per 62k-bead snapshot (docs/density.md).
+    /// Add the exact probe centres touching three beads (step 3b; on by default, `crumple
+    /// analyze --no-corners` leaves them out): the void converges faster with the voxel, at a
+    /// cost of ≈ 0.1–0.6 s per 62k-bead snapshot (docs/density.md). Absent in a stored record
+    /// (written before the corners existed) it reads as false.
     #[serde(default)]
     pub corners: bool,
 }
 
 impl VoidOptions {
     /// Defaults for sheet thickness (bead diameter) `h`: r_p = 1, voxel = h/4, bead radius h/2,
-    /// no corners.
+    /// with the corners.
     pub fn for_thickness(h: f64) -> Self {
         Self {
             probe_radius: 1.0,
             voxel: h / 4.0,
             bead_radius: h / 2.0,
-            corners: false,
+            corners: true,
         }
     }
 }
@@ -1936,29 +1938,45 @@ fn window_count(
             }
         }
     };
-    // x pass: rows of all of B.
+    // x pass: rows of all of B. A row of zeros (all reached) is left alone, as is one with none.
     g.par_chunks_mut(nx).for_each(|row| {
-        if !row.contains(&0) {
+        if !row.contains(&0) || row.iter().all(|&d| d == 0) {
             return;
         }
         let src = row.to_vec();
         filter(row, &src, nx, 1);
     });
-    // y pass: per slab, rows at a time (C's x range only).
-    g.par_chunks_mut(nxy).for_each(|slab| {
-        let src = slab.to_vec();
-        for (t, &c) in kernel.iter().enumerate().take(ny).skip(1) {
-            for j in 0..ny - t {
-                let (a, b) = (j * nx + ci0, (j + t) * nx + ci0);
-                for i in 0..cw {
-                    slab[a + i] = slab[a + i].min(src[b + i].saturating_add(c));
-                    slab[b + i] = slab[b + i].min(src[a + i].saturating_add(c));
+    // y pass: per slab, row by row (C's x range only). Only rows holding a nonzero distance can
+    // change (most rows of a loose ball are all reached, all zero); which rows those are, per
+    // slab, is kept for the z pass (a row of zeros stays one, a row with a nonzero keeps it:
+    // the kernel adds at least 1).
+    let mut busy = vec![false; nz * ny];
+    g.par_chunks_mut(nxy)
+        .zip(busy.par_chunks_mut(ny))
+        .for_each(|(slab, busy)| {
+            for (j, b) in busy.iter_mut().enumerate() {
+                *b = slab[j * nx + ci0..][..cw].iter().any(|&d| d != 0);
+            }
+            if !busy.contains(&true) {
+                return;
+            }
+            let src = slab.to_vec();
+            for r in (0..ny).filter(|&r| busy[r]) {
+                let row = &mut slab[r * nx + ci0..][..cw];
+                for (t, &c) in kernel.iter().enumerate().take(ny).skip(1) {
+                    for q in [r.checked_sub(t), Some(r + t).filter(|&q| q < ny)]
+                        .into_iter()
+                        .flatten()
+                    {
+                        for (o, &s) in row.iter_mut().zip(&src[q * nx + ci0..][..cw]) {
+                            *o = (*o).min(s.saturating_add(c));
+                        }
+                    }
                 }
             }
-        }
-    });
-    // z pass: per slab of C, the minimum over the slabs within reach, the corner balls painted,
-    // counted in C.
+        });
+    // z pass: per slab of C, the minimum over the slabs within reach (a row of zeros in the
+    // slab itself is the result), the corner balls painted, counted in C.
     let g: &[u8] = g;
     let kmax = geo.kmax as u8;
     let corner_bins = Bins::new(geo.corners, 2, czs, geo.probe_radius, geo.voxel);
@@ -1966,14 +1984,18 @@ fn window_count(
         .into_par_iter()
         .map(|dk| {
             let kb = (dk - bzs.lo) as usize;
-            let mut acc = vec![u8::MAX; cw * ch];
+            let mut acc = vec![0u8; cw * ch];
             let lo = kb.saturating_sub(reach);
             let hi = (kb + reach).min(nz - 1);
-            for k2 in lo..=hi {
-                let c = kernel[k2.abs_diff(kb)];
-                for jc in 0..ch {
+            for (jc, out) in acc.chunks_mut(cw).enumerate() {
+                if !busy[kb * ny + cj0 + jc] {
+                    continue;
+                }
+                out.fill(u8::MAX);
+                for k2 in lo..=hi {
+                    let c = kernel[k2.abs_diff(kb)];
                     let src = &g[k2 * nxy + (cj0 + jc) * nx + ci0..][..cw];
-                    for (o, &s) in acc[jc * cw..(jc + 1) * cw].iter_mut().zip(src) {
+                    for (o, &s) in out.iter_mut().zip(src) {
                         *o = (*o).min(s.saturating_add(c));
                     }
                 }
@@ -2979,7 +3001,7 @@ mod tests {
             probe_radius: opts.probe_radius * s,
             voxel: opts.voxel * s,
             bead_radius: opts.bead_radius * s,
-            corners: false,
+            ..opts
         };
         let b = void_volume(&y, 8.0 * s, &scaled).unwrap();
         assert!((a.void_volume - b.void_volume / s.powi(3)).abs() < 1e-6 * a.void_volume);
