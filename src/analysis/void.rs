@@ -44,7 +44,7 @@
 //!    touches the wall at (R − r_p)·ĉ is free (no bead within r_p + h/2 of it): every free
 //!    wall-touching position is a start of the probe, and the dilation of the voxel centres
 //!    alone left a shell just inside the wall (≈ 0.3 % of an empty wall at h/4) uncovered;
-//!    (3b, with [`VoidOptions::corners`]) the probe centres that touch three beads at once —
+//!    (3b, with [`VoidOptions::corners`], the default) the probe centres that touch three beads at once —
 //!    the corners of the probe space, above every lattice triangle of the sheet and where
 //!    layers meet — computed exactly, kept when free and joined by a free segment to a reached
 //!    voxel centre near them, and their probe balls painted into the void.
@@ -63,8 +63,9 @@
 //! parallel but the union–find over the free runs of the flood fill. With `CRUMPLE_LOG=crumple::analysis::void=debug` each
 //! call logs its box and the seconds of its phases. Figures: docs/performance.md, "D2 analysis
 //! cost". The corners (3b) add O(N_exposed·n_nb²) for the triples (n_nb the beads within
-//! 2(r_p + h/2), about 15 after a bead in a sheet) and one painted probe ball per corner:
-//! 0.4–0.9 s per paper-size snapshot (247 172 corners on the flat sheet), so they are opt-in.
+//! 2(r_p + h/2) whose circle with the bead no single bead covers, a few in a sheet) and one
+//! painted probe ball per corner: 0.1–0.6 s per paper-size snapshot (247 172 corners on the
+//! flat sheet).
 //!
 //! # Errors
 //! [`void_volume`] and [`void_cross_section`] return [`VoidError`] for non-positive or non-finite
@@ -1488,6 +1489,12 @@ impl WallProbe {
 /// near each; a corner inside the wall's probe sphere, farther than r_p + h/2 from every other
 /// bead and joined by a free segment to a reached voxel centre of the (2·`JOIN_REACH`)³ around
 /// it is a reached probe centre, and its probe ball is added to the void in step 4.
+///
+/// Cost (tenth session; the same corners as the plain enumeration, tested against a brute
+/// force): the pairs (i, j) whose circle of points at r_p + h/2 from both one bead covers are
+/// dropped before their triples (five times fewer triples to try at D1 = 0.1), a corner is
+/// tested only against the beads within 2(r_p + h/2) of bead i, the last blocker first, and the
+/// buried beads are recognised by blocks of `EXPOSE_BLOCK`³ voxels without a reached one.
 fn corner_centres(
     near: &[Vec3],
     rb: f64,
