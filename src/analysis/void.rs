@@ -705,7 +705,15 @@ fn compute(
     drop(cut);
     let t_corners = clock.elapsed().as_secs_f64();
     let corners = if opts.corners {
-        corner_centres(&near, rb, v, r_probe, region.boxed, &state)
+        let mut c = corner_centres(&near, rb, v, r_probe, region.boxed, &state);
+        // Painted slab by slab, a corner ball writes rows scattered over a slab of the grid:
+        // in (y, x) order consecutive corners write neighbouring rows.
+        c.par_sort_unstable_by(|a, b| {
+            (a.y.total_cmp(&b.y))
+                .then(a.x.total_cmp(&b.x))
+                .then(a.z.total_cmp(&b.z))
+        });
+        c
     } else {
         Vec::new()
     };
