@@ -44,10 +44,10 @@
 //!    touches the wall at (R − r_p)·ĉ is free (no bead within r_p + h/2 of it): every free
 //!    wall-touching position is a start of the probe, and the dilation of the voxel centres
 //!    alone left a shell just inside the wall (≈ 0.3 % of an empty wall at h/4) uncovered;
-//!    (3b, with [`VoidOptions::corners`], the default) the probe centres that touch three beads at once —
-//!    the corners of the probe space, above every lattice triangle of the sheet and where
-//!    layers meet — computed exactly, kept when free and joined by a free segment to a reached
-//!    voxel centre near them, and their probe balls painted into the void.
+//!    (3b, with [`VoidOptions::corners`], the default) the probe centres that touch three
+//!    beads at once — the corners of the probe space, above every lattice triangle of the sheet
+//!    and where layers meet — computed exactly, kept when free and joined by a free segment to
+//!    a reached voxel centre near them, and their probe balls painted into the void.
 //! 5. ΔV_void = (number of void voxels)·voxel³. The result is a deterministic integer count,
 //!    independent of the number of rayon threads.
 //!
