@@ -734,10 +734,7 @@ fn compute(
         voxel: v,
     };
     let (core_count, core_slice) = if inf <= u8::MAX as u64 {
-        state.par_iter_mut().for_each(|s| {
-            *s = if *s == REACHED { 0 } else { inf as u8 };
-        });
-        window_count(&mut state, &geo, reach as usize, want_slice)
+        window_count(&mut state, &geo, reach as usize, want_slice, true)
     } else if inf <= u16::MAX as u64 {
         let mut g: Vec<u16> = state
             .par_iter()
@@ -1925,6 +1922,7 @@ fn window_count(
     geo: &Geometry,
     reach: usize,
     want_slice: bool,
+    from_state: bool,
 ) -> (u64, Option<Vec<u8>>) {
     let region = geo.region;
     let [nx, ny, nz] = region.dims;
@@ -1954,7 +1952,13 @@ fn window_count(
         }
     };
     // x pass: rows of all of B. A row of zeros (all reached) is left alone, as is one with none.
+    let inf = geo.inf as u8;
     g.par_chunks_mut(nx).for_each(|row| {
+        if from_state {
+            for s in row.iter_mut() {
+                *s = if *s == REACHED { 0 } else { inf };
+            }
+        }
         if !row.contains(&0) || row.iter().all(|&d| d == 0) {
             return;
         }
@@ -2507,7 +2511,7 @@ mod tests {
                 .collect();
             let (mut a, mut b) = (g.clone(), g);
             let ra = edt_count(&mut a, &geo, true);
-            let rb = window_count(&mut b, &geo, reach, true);
+            let rb = window_count(&mut b, &geo, reach, true, false);
             assert_eq!(ra, rb, "trial {trial}");
         }
     }
