@@ -734,7 +734,7 @@ fn compute(
         voxel: v,
     };
     let (core_count, core_slice) = if inf <= u8::MAX as u64 {
-        window_count(&mut state, &geo, reach as usize, want_slice, true)
+        window_count(&mut state, &geo, reach as usize, want_slice)
     } else if inf <= u16::MAX as u64 {
         let mut g: Vec<u16> = state
             .par_iter()
@@ -794,16 +794,13 @@ fn compute(
                 // Outside C the whole inside of the wall is void: a free probe centre itself
                 // (reached from the wall outside I) or within r_p of a free wall-touching one
                 // (step 4b).
-                let hv = hw;
                 let in_core = cxs.contains(di) && cys.contains(dj);
-                if hv >= 0 {
-                    c[2] += (2 * hv + 1) as u64;
-                    if in_core {
-                        c[2] -= czs.overlap(hv);
-                    }
+                c[2] += (2 * hw + 1) as u64;
+                if in_core {
+                    c[2] -= czs.overlap(hw);
                 }
                 if want_slice && !(in_core && czs.contains(0)) {
-                    srow[(di + m) as usize] = if hv >= 0 { CELL_VOID } else { CELL_OTHER };
+                    srow[(di + m) as usize] = CELL_VOID;
                 }
             }
             (c, srow)
@@ -1413,6 +1410,38 @@ struct Geometry<'a> {
     voxel: f64,
 }
 
+impl Geometry<'_> {
+    /// The corner balls (of `bins`, binned along `axes[2]`) in the plane at offset `k` along
+    /// `axes[2]`, as runs of its rows (along `axes[0]`, one per offset along `axes[1]`) within
+    /// `spans`: `run(row, a, b)` with the row and the run's ends counted from the spans' starts.
+    fn corner_runs(
+        &self,
+        bins: &Bins,
+        axes: [usize; 3],
+        k: i64,
+        spans: [Span; 2],
+        mut run: impl FnMut(usize, usize, usize),
+    ) {
+        for &c in bins.get(k) {
+            corner_rows(
+                self.corners[c as usize],
+                axes,
+                k,
+                self.probe_radius,
+                self.voxel,
+                spans,
+                |j, lo, hi| {
+                    run(
+                        (j - spans[1].lo) as usize,
+                        (lo - spans[0].lo) as usize,
+                        (hi - spans[0].lo) as usize,
+                    )
+                },
+            );
+        }
+    }
+}
+
 /// Step 4b: the void the probe covers while it touches the wall, decided exactly per voxel.
 /// A voxel centre c with R − 2r_p ≤ |c| ≤ R lies within r_p of the wall-touching probe centre
 /// c' = (R − r_p)·ĉ; every free wall-touching centre is a start of the probe, so c is void if no
@@ -1525,16 +1554,10 @@ fn corner_centres(
                 + (d[0] - boxed[0].lo) as usize]
                 == REACHED
     };
-    // Whether a bead of `close` is within rb of c; the blocker found is moved to the front,
-    // since the corners tried one after the other are near each other.
+    // Whether a bead of `close` is within rb of c (the blocker found goes to the front: see
+    // `to_front`).
     let blocked = |close: &mut [Vec3], c: Vec3| -> bool {
-        match close.iter().position(|p| p.distance_squared(c) < tight) {
-            Some(b) => {
-                close.swap(0, b);
-                true
-            }
-            None => false,
-        }
+        to_front(close, |p| p.distance_squared(c) < tight)
     };
     // Whether one bead of `close` is within rb of every point at rb from both pi and pj (the
     // farthest point of that circle from bead p is at |w|² + ρ² + 2ρ|w⊥|, w = p − the circle's
@@ -1548,7 +1571,7 @@ fn corner_centres(
         if rho2 <= 0.0 {
             return false;
         }
-        match close.iter().position(|&p| {
+        to_front(close, |&p| {
             let w = p - m;
             let w2 = w.length_squared();
             let wa = w.dot(axis);
@@ -1556,13 +1579,7 @@ fn corner_centres(
             // |w|² + ρ² + 2ρ|w⊥| < covered2, without the square root when it cannot hold.
             let rest = covered2 - w2 - rho2;
             rest > 0.0 && 4.0 * rho2 * perp2 < rest * rest
-        }) {
-            Some(b) => {
-                close.swap(0, b);
-                true
-            }
-            None => false,
-        }
+        })
     };
     // The (2·JOIN_REACH)³ voxel offsets from ⌊c/v⌋, nearest to c's voxel cube first: the
     // nearest are the likeliest joined.
@@ -1598,7 +1615,7 @@ fn corner_centres(
                     let row = &state[(k * ny + j) * nx..][..nx];
                     let f = &mut flags[(j / EXPOSE_BLOCK) * nb_blocks[0]..][..nb_blocks[0]];
                     for (flag, chunk) in f.iter_mut().zip(row.chunks(EXPOSE_BLOCK)) {
-                        *flag |= has_reached(chunk);
+                        *flag |= chunk.contains(&REACHED);
                     }
                 }
             }
@@ -1652,13 +1669,6 @@ fn corner_centres(
                 nb.push((id, p));
                 false
             });
-            let later: Vec<Vec3> = nb
-                .iter()
-                .filter(|&&(id, p)| {
-                    id as usize > i && exposed[id as usize] && p.distance_squared(pi) < pair2
-                })
-                .map(|e| e.1)
-                .collect();
             // A bead within rb of a corner (which is at rb from bead i) lies within 2·rb of i.
             let mut close: Vec<Vec3> = nb
                 .iter()
@@ -1667,8 +1677,12 @@ fn corner_centres(
                 .collect();
             // A pair (i, j) whose circle of points at rb from both lies wholly within rb of one
             // bead has no free corner: its beads j are dropped before the triples.
-            let later: Vec<Vec3> = later
-                .into_iter()
+            let later: Vec<Vec3> = nb
+                .iter()
+                .filter(|&&(id, p)| {
+                    id as usize > i && exposed[id as usize] && p.distance_squared(pi) < pair2
+                })
+                .map(|e| e.1)
                 .filter(|&pj| !ring_covered(&mut close, pi, pj))
                 .collect();
             let mut out = Vec::new();
@@ -1704,15 +1718,16 @@ fn corner_centres(
         .collect()
 }
 
-/// Whether a chunk of at most 8 states holds a REACHED one, 8 bytes at a time (the exposure
-/// blocks scan the whole box).
-fn has_reached(chunk: &[u8]) -> bool {
-    if let Ok(b) = <[u8; 8]>::try_from(chunk) {
-        // A zero byte of x = word ^ REACHED·0x0101…: the classic (x − 0x01…) & !x & 0x80… test.
-        let x = u64::from_ne_bytes(b) ^ (REACHED as u64 * 0x0101_0101_0101_0101);
-        (x.wrapping_sub(0x0101_0101_0101_0101) & !x & 0x8080_8080_8080_8080) != 0
-    } else {
-        chunk.contains(&REACHED)
+/// Whether an element of `list` satisfies `pred`; the first that does is swapped to the front.
+/// The corners and circles tried one after the other are near each other, so the bead that
+/// blocked the last one is the likeliest to block the next.
+fn to_front(list: &mut [Vec3], pred: impl Fn(&Vec3) -> bool) -> bool {
+    match list.iter().position(pred) {
+        Some(b) => {
+            list.swap(0, b);
+            true
+        }
+        None => false,
     }
 }
 
@@ -1916,13 +1931,14 @@ fn fh_1d(f: &[u32], out: &mut [u32], inf: u32, v: &mut Vec<usize>, z: &mut Vec<f
 
 /// The same as [`edt_count`] for one-byte distances, by min-plus filtering with the kernel t²,
 /// |t| ≤ `reach` (the saturation makes larger offsets irrelevant: reach² ≤ kmax < (reach + 1)²),
-/// one axis after the other, on whole rows and slabs at a time (vectorisable).
+/// one axis after the other, on whole rows and slabs at a time (vectorisable). `g` holds the
+/// flood fill's states (REACHED is distance 0, every other state `inf`), turned into distances
+/// row by row in the x pass (no pass of its own over the box).
 fn window_count(
     g: &mut [u8],
     geo: &Geometry,
     reach: usize,
     want_slice: bool,
-    from_state: bool,
 ) -> (u64, Option<Vec<u8>>) {
     let region = geo.region;
     let [nx, ny, nz] = region.dims;
@@ -1954,10 +1970,8 @@ fn window_count(
     // x pass: rows of all of B. A row of zeros (all reached) is left alone, as is one with none.
     let inf = geo.inf as u8;
     g.par_chunks_mut(nx).for_each(|row| {
-        if from_state {
-            for s in row.iter_mut() {
-                *s = if *s == REACHED { 0 } else { inf };
-            }
+        for s in row.iter_mut() {
+            *s = if *s == REACHED { 0 } else { inf };
         }
         if !row.contains(&0) || row.iter().all(|&d| d == 0) {
             return;
@@ -2019,20 +2033,9 @@ fn window_count(
                     }
                 }
             }
-            for &c in corner_bins.get(dk) {
-                corner_rows(
-                    geo.corners[c as usize],
-                    [0, 1, 2],
-                    dk,
-                    geo.probe_radius,
-                    geo.voxel,
-                    [cxs, cys],
-                    |j, ilo, ihi| {
-                        let r = (j - cys.lo) as usize * cw;
-                        acc[r + (ilo - cxs.lo) as usize..=r + (ihi - cxs.lo) as usize].fill(0);
-                    },
-                );
-            }
+            geo.corner_runs(&corner_bins, [0, 1, 2], dk, [cxs, cys], |r, a, b| {
+                acc[r * cw + a..=r * cw + b].fill(0)
+            });
             let mut count = 0u64;
             for (jc, dj) in (cys.lo..=cys.hi).enumerate() {
                 let hw = half_height(dk * dk + dj * dj, geo.wall2);
@@ -2159,21 +2162,9 @@ fn edt_count<T: Cell>(g: &mut [T], geo: &Geometry, want_slice: bool) -> (u64, Op
         .map(|dj| {
             // The corner balls in this xz plane (z rows, x fastest, over C).
             let mut painted = vec![false; czl * cw];
-            for &c in corner_bins.get(dj) {
-                corner_rows(
-                    geo.corners[c as usize],
-                    [0, 2, 1],
-                    dj,
-                    geo.probe_radius,
-                    geo.voxel,
-                    [cxs, czs],
-                    |k, ilo, ihi| {
-                        let r = (k - czs.lo) as usize * cw;
-                        painted[r + (ilo - cxs.lo) as usize..=r + (ihi - cxs.lo) as usize]
-                            .fill(true);
-                    },
-                );
-            }
+            geo.corner_runs(&corner_bins, [0, 2, 1], dj, [cxs, czs], |r, a, b| {
+                painted[r * cw + a..=r * cw + b].fill(true)
+            });
             let jb = (dj - bys.lo) as usize;
             let mut plane = vec![0u32; nz * cw];
             for kb in 0..nz {
@@ -2509,9 +2500,14 @@ mod tests {
                     }
                 })
                 .collect();
-            let (mut a, mut b) = (g.clone(), g);
+            // window_count takes the fill's states: reached where the distance grid is 0.
+            let mut b: Vec<u8> = g
+                .iter()
+                .map(|&d| if d == 0 { REACHED } else { FREE })
+                .collect();
+            let mut a = g;
             let ra = edt_count(&mut a, &geo, true);
-            let rb = window_count(&mut b, &geo, reach, true, false);
+            let rb = window_count(&mut b, &geo, reach, true);
             assert_eq!(ra, rb, "trial {trial}");
         }
     }
