@@ -1951,59 +1951,79 @@ fn window_count(
     let cj0 = (cys.lo - bys.lo) as usize;
     let ch = cys.len();
     let kernel: Vec<u8> = (0..=reach).map(|t| (t * t).min(255) as u8).collect();
-    // out[i] = min(out[i], src[i ± t] + t²) over the slice, for t = 1..=reach.
-    let filter = |out: &mut [u8], src: &[u8], len: usize, stride: usize| {
-        for (t, &c) in kernel.iter().enumerate().skip(1) {
-            if t >= len {
-                break;
-            }
-            let span = (len - t) * stride;
-            let sh = t * stride;
-            for (o, &s) in out[..span].iter_mut().zip(&src[sh..sh + span]) {
-                *o = (*o).min(s.saturating_add(c));
-            }
-            for (o, &s) in out[sh..sh + span].iter_mut().zip(&src[..span]) {
-                *o = (*o).min(s.saturating_add(c));
-            }
-        }
+    // Where each pass must be exact, per row (dj, dk), as C-local x indices: the z pass inside
+    // the wall (nothing else is counted or drawn), the y pass where the z pass reads it (the
+    // rows dk ± D), the x pass where the y pass reads it (the rows dj ± D). Outside them the
+    // values are never read; in a loose ball most of the box lies outside the wall.
+    let towards = |d: i64| (d.abs() - reach as i64).max(0);
+    let span = |dj: i64, dk: i64| -> Option<(usize, usize)> {
+        let h = half_height(dj * dj + dk * dk, geo.wall2);
+        let (a, b) = ((-h).max(cxs.lo), h.min(cxs.hi));
+        (h >= 0 && a <= b).then(|| ((a - cxs.lo) as usize, (b - cxs.lo) as usize))
     };
-    // x pass: rows of all of B. A row of zeros (all reached) is left alone, as is one with none.
+    // x pass: each row's span, from the row's reached flags within D of it. A part without a
+    // zero stays infinite, one of zeros stays zero.
     let inf = geo.inf as u8;
-    g.par_chunks_mut(nx).for_each(|row| {
-        for s in row.iter_mut() {
+    g.par_chunks_mut(nx).enumerate().for_each(|(r, row)| {
+        let (dj, dk) = (bys.lo + (r % ny) as i64, bzs.lo + (r / ny) as i64);
+        let Some((a, b)) = span(towards(dj), towards(dk)) else {
+            return;
+        };
+        let (a, b) = (a + ci0, b + ci0);
+        let (sa, sb) = (a.saturating_sub(reach), (b + reach).min(nx - 1));
+        let part = &mut row[sa..=sb];
+        for s in part.iter_mut() {
             *s = if *s == REACHED { 0 } else { inf };
         }
-        if !row.contains(&0) || row.iter().all(|&d| d == 0) {
+        if !part.contains(&0) || part.iter().all(|&d| d == 0) {
             return;
         }
-        let src = row.to_vec();
-        filter(row, &src, nx, 1);
+        let src = part.to_vec();
+        let o = a - sa;
+        let out = &mut part[o..=b - sa];
+        for (t, &c) in kernel.iter().enumerate().skip(1) {
+            if o >= t {
+                min_add(out, &src[o - t..], c);
+            } else if let Some(out) = out.get_mut(t - o..) {
+                min_add(out, &src, c);
+            }
+            if let Some(right) = src.get(o + t..) {
+                min_add(out, right, c);
+            }
+        }
     });
-    // y pass: per slab, row by row (C's x range only). Only rows holding a nonzero distance can
+    // y pass: per slab, row by row. Only rows holding a nonzero distance in their span can
     // change (most rows of a loose ball are all reached, all zero); which rows those are, per
-    // slab, is kept for the z pass (a row of zeros stays one, a row with a nonzero keeps it:
-    // the kernel adds at least 1).
+    // slab, is kept for the z pass (a row of zeros stays one: the z pass's span lies in it).
     let mut busy = vec![false; nz * ny];
     g.par_chunks_mut(nxy)
         .zip(busy.par_chunks_mut(ny))
-        .for_each(|(slab, busy)| {
+        .enumerate()
+        .for_each(|(kb, (slab, busy))| {
+            let dk = towards(bzs.lo + kb as i64);
+            let spans: Vec<Option<(usize, usize)>> =
+                (0..ny).map(|j| span(bys.lo + j as i64, dk)).collect();
             for (j, b) in busy.iter_mut().enumerate() {
-                *b = slab[j * nx + ci0..][..cw].iter().any(|&d| d != 0);
+                *b = spans[j].is_some_and(|(a, b)| {
+                    slab[j * nx + ci0 + a..=j * nx + ci0 + b]
+                        .iter()
+                        .any(|&d| d != 0)
+                });
             }
             if !busy.contains(&true) {
                 return;
             }
             let src = slab.to_vec();
             for r in (0..ny).filter(|&r| busy[r]) {
-                let row = &mut slab[r * nx + ci0..][..cw];
+                let Some((a, b)) = spans[r] else { continue };
+                let (a, len) = (ci0 + a, b - a + 1);
+                let row = &mut slab[r * nx + a..][..len];
                 for (t, &c) in kernel.iter().enumerate().take(ny).skip(1) {
                     for q in [r.checked_sub(t), Some(r + t).filter(|&q| q < ny)]
                         .into_iter()
                         .flatten()
                     {
-                        for (o, &s) in row.iter_mut().zip(&src[q * nx + ci0..][..cw]) {
-                            *o = (*o).min(s.saturating_add(c));
-                        }
+                        min_add(row, &src[q * nx + a..][..len], c);
                     }
                 }
             }
@@ -2017,24 +2037,25 @@ fn window_count(
         .into_par_iter()
         .map(|dk| {
             let kb = (dk - bzs.lo) as usize;
-            let mut acc = vec![0u8; cw * ch];
+            let mut acc = vec![0u8; cw * ch + 16];
             let lo = kb.saturating_sub(reach);
             let hi = (kb + reach).min(nz - 1);
-            for (jc, out) in acc.chunks_mut(cw).enumerate() {
+            for (jc, out) in acc[..cw * ch].chunks_mut(cw).enumerate() {
                 if !busy[kb * ny + cj0 + jc] {
                     continue;
                 }
+                let Some((a, b)) = span(cys.lo + jc as i64, dk) else {
+                    continue;
+                };
+                let out = &mut out[a..=b];
                 out.fill(u8::MAX);
                 for k2 in lo..=hi {
                     let c = kernel[k2.abs_diff(kb)];
-                    let src = &g[k2 * nxy + (cj0 + jc) * nx + ci0..][..cw];
-                    for (o, &s) in out.iter_mut().zip(src) {
-                        *o = (*o).min(s.saturating_add(c));
-                    }
+                    min_add(out, &g[k2 * nxy + (cj0 + jc) * nx + ci0 + a..], c);
                 }
             }
             geo.corner_runs(&corner_bins, [0, 1, 2], dk, [cxs, cys], |r, a, b| {
-                acc[r * cw + a..=r * cw + b].fill(0)
+                clear_run(&mut acc, r * cw + a, b - a + 1)
             });
             let mut count = 0u64;
             for (jc, dj) in (cys.lo..=cys.hi).enumerate() {
@@ -2091,6 +2112,53 @@ fn window_count(
     let count = results.iter().map(|r| r.0).sum();
     let slice = want_slice.then(|| results.into_iter().flat_map(|r| r.1).collect());
     (count, slice)
+}
+
+/// Zeroes `buf[start..start + len]`. The corner balls' runs are short (at most 2r_p/voxel + 1
+/// cells): one 16-byte masked store where `buf` has room for it (the painted rows end 16 bytes
+/// before the buffer does), instead of a call to memset.
+fn clear_run(buf: &mut [u8], start: usize, len: usize) {
+    if len < 16 {
+        if let Some(w) = buf.get_mut(start..start + 16) {
+            let keep = !((1u128 << (8 * len)) - 1);
+            let x = u128::from_le_bytes((&*w).try_into().expect("16 bytes")) & keep;
+            w.copy_from_slice(&x.to_le_bytes());
+            return;
+        }
+    }
+    buf[start..start + len].fill(0);
+}
+
+/// `out[i] = min(out[i], src[i] + c)` (saturating) over the common length: the one operation of
+/// the byte transform's passes. Picks the widest vector instructions the CPU has; the result is
+/// the same byte for byte.
+fn min_add(out: &mut [u8], src: &[u8], c: u8) {
+    #[inline(always)]
+    fn lanes(out: &mut [u8], src: &[u8], c: u8) {
+        for (o, &s) in out.iter_mut().zip(src) {
+            *o = (*o).min(s.saturating_add(c));
+        }
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx512bw")]
+        fn wide(out: &mut [u8], src: &[u8], c: u8) {
+            lanes(out, src, c)
+        }
+        #[target_feature(enable = "avx2")]
+        fn half(out: &mut [u8], src: &[u8], c: u8) {
+            lanes(out, src, c)
+        }
+        if std::arch::is_x86_feature_detected!("avx512bw") {
+            // SAFETY: the CPU has the feature.
+            return unsafe { wide(out, src, c) };
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has the feature.
+            return unsafe { half(out, src, c) };
+        }
+    }
+    lanes(out, src, c)
 }
 
 /// Runs the x, y, z passes on `g` (the box B; 0 at reached probe centres, `inf` elsewhere) and
