@@ -660,23 +660,17 @@ fn compute(
                 } else {
                     (1, 0)
                 };
-                free += row.iter().filter(|&&s| s == FREE || s == NOSEED).count() as u64;
+                free += count_odd(row);
                 // The seeds: free voxels of [lo, hi] (offsets), the row outside the kept range,
                 // but for the false seeds (NOSEED, free again after this pass).
                 let mut seed_segment = |lo: i64, hi: i64| {
-                    let mut ib = (lo - bxs.lo) as usize;
-                    let end = (hi - bxs.lo) as usize;
-                    while ib <= end {
-                        if row[ib] != FREE {
-                            ib += 1;
-                            continue;
+                    let cells = &mut row[(lo - bxs.lo) as usize..=(hi - bxs.lo) as usize];
+                    let free = cells.iter().filter(|&&s| s == FREE).count();
+                    if free > 0 {
+                        count += free as u64;
+                        for s in cells {
+                            *s = if *s == FREE { REACHED } else { *s };
                         }
-                        let start = ib;
-                        while ib <= end && row[ib] == FREE {
-                            row[ib] = REACHED;
-                            ib += 1;
-                        }
-                        count += (ib - start) as u64;
                     }
                 };
                 if keep_lo > keep_hi {
@@ -1227,6 +1221,41 @@ fn cut_edges(
     cut
 }
 
+/// The number of odd bytes of `cells`: of the states, [`FREE`] and [`NOSEED`] (the free voxels
+/// during seeding). Eight bytes at a time, one population count each.
+fn count_odd(cells: &[u8]) -> u64 {
+    const _: () = assert!(FREE % 2 == 1 && NOSEED % 2 == 1 && BLOCKED % 2 == 0 && REACHED % 2 == 0);
+    let words = cells.chunks_exact(8);
+    let tail = words.remainder().iter().filter(|&&s| s % 2 == 1).count() as u64;
+    words
+        .map(|w| {
+            u64::from(
+                (u64::from_le_bytes(w.try_into().expect("8 bytes")) & 0x0101_0101_0101_0101)
+                    .count_ones(),
+            )
+        })
+        .sum::<u64>()
+        + tail
+}
+
+/// The first index ≥ `i` of `row` that is not [`BLOCKED`] (zero), or `row.len()`: eight bytes
+/// at a time, since most of a row's blocked voxels come in long stretches (beyond the wall,
+/// inside the beads).
+fn next_open(row: &[u8], mut i: usize) -> usize {
+    const _: () = assert!(BLOCKED == 0);
+    while let Some(w) = row.get(i..i + 8) {
+        let w = u64::from_le_bytes(w.try_into().expect("8 bytes"));
+        if w != 0 {
+            return i + (w.trailing_zeros() / 8) as usize;
+        }
+        i += 8;
+    }
+    while i < row.len() && row[i] == BLOCKED {
+        i += 1;
+    }
+    i
+}
+
 /// Flood fill by runs: every FREE voxel 6-connected through FREE voxels to a REACHED one becomes
 /// REACHED, except across the edges of `cut` (sorted keys `3·index + axis`, see [`cut_edges`]);
 /// returns how many did. The grid is rows of `nx` voxels (x fastest), `ny` rows a slab.
@@ -1272,9 +1301,7 @@ fn run_fill(state: &mut [u8], nx: usize, ny: usize, cut: &[u64]) -> u64 {
                 let (mut i, before) = (0, runs.len());
                 let mut next_split = splits.iter().copied().peekable();
                 while i < nx {
-                    while i < nx && row[i] == BLOCKED {
-                        i += 1;
-                    }
+                    i = next_open(row, i);
                     if i == nx {
                         break;
                     }
