@@ -595,6 +595,7 @@ fn compute(
     }
     let nxy = nx * ny;
     let [bxs, bys, bzs] = region.boxed;
+    const _: () = assert!(BLOCKED == 0); // beads are marked by `clear_run`
 
     // --- Step 2: free probe centres. Beads binned by the z slabs they touch. ---
     let near: Vec<Vec3> = x.iter().copied().filter(|p| touches(p)).collect();
@@ -621,7 +622,7 @@ fn compute(
             for &b in bins.get(dk) {
                 ball_rows(near[b as usize], zk, rb, v, [bxs, bys], |j, ilo, ihi| {
                     let jr = (j - bys.lo) as usize * nx;
-                    slab[jr + (ilo - bxs.lo) as usize..=jr + (ihi - bxs.lo) as usize].fill(BLOCKED);
+                    clear_run(slab, jr + (ilo - bxs.lo) as usize, (ihi - ilo + 1) as usize);
                 });
             }
         });
