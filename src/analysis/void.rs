@@ -339,8 +339,12 @@ fn fast_ceil(t: f64) -> i64 {
 /// Offsets [lo, hi] (clamped to `span`) of voxel centres d·v within (c − s, c + s), possibly one
 /// too wide on each side (callers check exactly).
 fn offset_range(c: f64, s: f64, v: f64, span: Span) -> (i64, i64) {
-    let lo = fast_floor((c - s) / v);
-    let hi = fast_ceil((c + s) / v);
+    // A product by the inverse, not a quotient: the inverse is hoisted out of the callers' row
+    // loops, a division per call is not; the rounding difference (an ulp or two) stays within
+    // the one-offset margin the callers' exact tests allow for.
+    let inv = 1.0 / v;
+    let lo = fast_floor((c - s) * inv);
+    let hi = fast_ceil((c + s) * inv);
     (lo.clamp(span.lo, span.hi), hi.clamp(span.lo, span.hi))
 }
 
