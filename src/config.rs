@@ -156,6 +156,15 @@ pub struct WallConfig {
     /// are averaged (default level_steps/2).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub level_average_steps: Option<u64>,
+    /// Pressure mode: a level goes on past `level_steps`, one averaging window at a time, until
+    /// the window's mean wall pressure is within this relative tolerance of the target (absent:
+    /// every level lasts `level_steps`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub level_tolerance: Option<f64>,
+    /// Pressure mode, with `level_tolerance`: the longest a level may last (default
+    /// [`DEFAULT_LEVEL_MAX_FACTOR`]·`level_steps`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub level_max_steps: Option<u64>,
 }
 
 /// How the wall moves.
@@ -955,6 +964,8 @@ fn resolve_pressure_control(
         u("wall.levels_per_decade", w.levels_per_decade)?;
         u("wall.level_steps", w.level_steps)?;
         u("wall.level_average_steps", w.level_average_steps)?;
+        f("wall.level_tolerance", w.level_tolerance)?;
+        u("wall.level_max_steps", w.level_max_steps)?;
         return Ok(());
     }
     let mass = w.mass.unwrap_or(n as f64);
@@ -1100,8 +1111,42 @@ fn resolve_pressure_control(
         ));
     }
     w.level_average_steps = Some(avg);
+    match w.level_tolerance {
+        None => {
+            if let Some(m) = w.level_max_steps {
+                return Err(bad(
+                    "wall.level_max_steps",
+                    m,
+                    "only with wall.level_tolerance (without it every level lasts wall.level_steps)",
+                ));
+            }
+        }
+        Some(tol) => {
+            if !(tol.is_finite() && tol > 0.0 && tol < 1.0) {
+                return Err(bad(
+                    "wall.level_tolerance",
+                    tol,
+                    "must lie in (0, 1): the relative deviation of a level's mean wall pressure from its target that ends the level",
+                ));
+            }
+            let max = w
+                .level_max_steps
+                .unwrap_or(DEFAULT_LEVEL_MAX_FACTOR * steps);
+            if max < steps {
+                return Err(bad(
+                    "wall.level_max_steps",
+                    max,
+                    format!("must be ≥ wall.level_steps = {steps}"),
+                ));
+            }
+            w.level_max_steps = Some(max);
+        }
+    }
     Ok(())
 }
+
+/// The default longest level with a level tolerance, in units of `wall.level_steps`.
+pub const DEFAULT_LEVEL_MAX_FACTOR: u64 = 5;
 
 /// Most levels of a pressure ramp.
 pub const MAX_LEVELS: usize = 1000;

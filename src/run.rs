@@ -998,6 +998,26 @@ pub fn run(cfg: &Config, dir: &Path, resume: bool, opts: &RunOptions) -> Result<
                         )
                     });
                 }
+                if l.unrelaxed {
+                    bar.suspend(|| {
+                        warn!(
+                            level = l.level,
+                            steps = l.steps,
+                            "the level's mean wall pressure (P* {p_star:.4}) is still further than \
+                             wall.level_tolerance = {} from its target {:.4} after \
+                             wall.level_max_steps = {} steps: the sheet still creeps in; raise \
+                             wall.level_max_steps, or the tolerance",
+                            pc.tolerance.unwrap_or(f64::NAN),
+                            l.p_star_target,
+                            pc.max_level_steps
+                        )
+                    });
+                }
+                if !l.last {
+                    // A level that went on past wall.level_steps moves the rest along.
+                    let rest = (pc.targets.len() - l.level - 1) as u64 * pc.level_steps;
+                    bar.set_length(max_steps.map_or(step + rest, |m| (step + rest).min(m)));
+                }
                 let row = LevelRow {
                     level: l.level,
                     step,

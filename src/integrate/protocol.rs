@@ -21,7 +21,10 @@
 //! creeps: under a constant target the wall pressure can sit a few per cent below it for
 //! ~10⁵ steps, which the first level, at the same target, relaxes anyway.) Each level lasts `wall.level_steps` steps; its
 //! relaxed pressure and radius are the means over its last `wall.level_average_steps` steps.
-//! After the last level the run is finished. A wall that falls to the radius where D1 = 1, or is
+//! With `wall.level_tolerance` a level that has not relaxed by then (its window's mean wall
+//! pressure further from the target than the tolerance, relative: the wall is still creeping
+//! in) goes on, one averaging window at a time, until a window's mean is within it or the level
+//! has run `wall.level_max_steps`. After the last level the run is finished. A wall that falls to the radius where D1 = 1, or is
 //! pushed out beyond its start radius, stops the run with a [`WallFault`].
 //!
 //! The protocol is a small state machine, advanced once per step; its state (the wall's radius
@@ -114,6 +117,8 @@ pub struct LevelResult {
     pub capped: u64,
     /// Whether this was the ramp's last level (the run is then finished).
     pub last: bool,
+    /// With a level tolerance: the level reached its longest length without relaxing.
+    pub unrelaxed: bool,
 }
 
 /// What happened in one step.
@@ -178,6 +183,10 @@ pub struct PressureControl {
     pub targets: Vec<f64>,
     pub level_steps: u64,
     pub average_steps: u64,
+    /// The relative tolerance |mean P_wall/P_target − 1| that ends a level after `level_steps`
+    /// (none: every level lasts `level_steps`), and the longest a level may then last.
+    pub tolerance: Option<f64>,
+    pub max_level_steps: u64,
     /// The radius at which D1 = 1 and the start radius: the wall must stay in between.
     pub r_min: f64,
     pub r_max: f64,
@@ -223,6 +232,8 @@ impl Protocol {
                 p_star,
                 level_steps: w.level_steps.unwrap(),
                 average_steps: w.level_average_steps.unwrap(),
+                tolerance: w.level_tolerance,
+                max_level_steps: w.level_max_steps.unwrap_or(w.level_steps.unwrap()),
                 r_min: crate::config::radius_for_d1(n, c.h(), 1.0),
                 r_max: w.r_start.unwrap(),
             }
@@ -341,9 +352,23 @@ impl Protocol {
                     s.r_sum += s.radius;
                     s.block_n += 1;
                 }
-                if s.held >= pc.level_steps {
-                    let level = s.stage;
-                    let n = s.block_n as f64;
+                // The level's averaging windows end at level_steps and, while the level goes
+                // on, every average_steps after.
+                let window_end =
+                    s.held >= pc.level_steps && (s.held - pc.level_steps) % pc.average_steps == 0;
+                let level = s.stage;
+                let n = s.block_n as f64;
+                let relaxed = |s: &ProtocolState| {
+                    pc.tolerance
+                        .is_none_or(|tol| (s.block_sum / n / pc.targets[level] - 1.0).abs() <= tol)
+                };
+                if window_end && !relaxed(s) && s.held + pc.average_steps <= pc.max_level_steps {
+                    // Still creeping: one more window.
+                    s.block_sum = 0.0;
+                    s.r_sum = 0.0;
+                    s.block_n = 0;
+                } else if window_end {
+                    let unrelaxed = !relaxed(s);
                     let last = level + 1 == pc.targets.len();
                     event = StepEvent::LevelEnded(LevelResult {
                         level,
@@ -355,6 +380,7 @@ impl Protocol {
                         r_wall: s.radius,
                         capped: s.capped,
                         last,
+                        unrelaxed,
                     });
                     // After the last level `stage` is one past the end: the ramp is done.
                     s.stage += 1;
@@ -554,6 +580,8 @@ mod pressure_tests {
                 targets,
                 level_steps: 4000,
                 average_steps: 1000,
+                tolerance: None,
+                max_level_steps: 4000,
                 r_min: 1.0,
                 r_max: 12.0,
             }),
@@ -569,15 +597,34 @@ mod pressure_tests {
         }
     }
 
+    /// A ball that creeps: its contact radius shrinks as 7 + exp(−step/3000), so the wall, held
+    /// back by its damping, lags behind it and presses less than the target while it follows.
+    fn creeping_ball(r: f64, step: u64) -> f64 {
+        let rc = 7.0 + (-(step as f64) / 3000.0).exp();
+        if r < rc {
+            1.0e4 * (rc - r)
+        } else {
+            0.0
+        }
+    }
+
     /// Runs until finished; returns the events with their steps, and the trajectory of R.
     fn run(p: &Protocol) -> (Vec<(u64, StepEvent)>, Vec<f64>) {
+        run_with(p, |r, _| ball(r))
+    }
+
+    /// As [`run`], with the beads' normal force `force(R, step)`.
+    fn run_with(
+        p: &Protocol,
+        force: impl Fn(f64, u64) -> f64,
+    ) -> (Vec<(u64, StepEvent)>, Vec<f64>) {
         let mut s = p.initial(10.0);
         let mut events = Vec::new();
         let mut rs = vec![s.radius];
         for step in 1..100_000 {
-            let f0 = ball(s.radius);
+            let f0 = force(s.radius, step - 1);
             p.drift_wall(&mut s, f0).unwrap();
-            let (f, r) = (ball(s.radius), s.radius);
+            let (f, r) = (force(s.radius, step), s.radius);
             let e = p.kick_wall(&mut s, f / (4.0 * PI * r * r), f);
             rs.push(s.radius);
             if e != StepEvent::None {
@@ -625,6 +672,50 @@ mod pressure_tests {
             assert_eq!(l.steps, 4000);
         }
         assert!(ends[1].r_mean < ends[0].r_mean);
+    }
+
+    fn level_ends(events: &[(u64, StepEvent)]) -> Vec<LevelResult> {
+        events
+            .iter()
+            .filter_map(|(_, e)| match e {
+                StepEvent::LevelEnded(l) => Some(*l),
+                _ => None,
+            })
+            .collect()
+    }
+
+    /// With a level tolerance a level goes on, one averaging window at a time, while the creep
+    /// keeps its mean wall pressure off the target, and ends with the first window within it;
+    /// without one every level ends after level_steps; at level_max_steps it ends unrelaxed.
+    #[test]
+    fn a_level_tolerance_waits_for_the_creep() {
+        let with = |tolerance: Option<f64>, max_level_steps: u64| {
+            let mut p = protocol(vec![1.0, 3.0], None);
+            let pc = p.pressure.as_mut().unwrap();
+            (pc.tolerance, pc.max_level_steps) = (tolerance, max_level_steps);
+            p
+        };
+        let fixed = level_ends(&run_with(&with(None, 4000), creeping_ball).0);
+        assert!(fixed.iter().all(|l| l.steps == 4000 && !l.unrelaxed));
+        let off = |l: &LevelResult| (l.pressure / l.target - 1.0).abs();
+        let tol = off(&fixed[0]) / 2.0;
+        assert!(
+            tol > 1e-5,
+            "the creep shows in the first level: {}",
+            off(&fixed[0])
+        );
+        let waited = level_ends(&run_with(&with(Some(tol), 40_000), creeping_ball).0);
+        assert_eq!(waited.len(), 2);
+        assert!(waited[0].steps > 4000, "{:?}", waited[0]);
+        for l in &waited {
+            assert_eq!((l.steps - 4000) % 1000, 0);
+            assert!(!l.unrelaxed && off(l) <= tol, "{l:?}");
+        }
+        let longest = level_ends(&run_with(&with(Some(1e-12), 6000), creeping_ball).0);
+        assert!(longest.iter().all(|l| l.steps == 6000 && l.unrelaxed));
+        // No tolerance, or one met at once, is the fixed level.
+        let loose = level_ends(&run_with(&with(Some(0.5), 40_000), creeping_ball).0);
+        assert_eq!(loose, fixed);
     }
 
     /// The approach's bound: the wall at its speed limit from the start to the D1 = 1 radius; the
