@@ -37,7 +37,8 @@
 //!    is evaluated with an exact, separable squared Euclidean distance transform in voxel units,
 //!    saturated just above kmax = ⌊(r_p/voxel + 1/4)²⌋ so that one byte per voxel suffices at
 //!    default settings: with one byte, min-plus filters with the kernel t², |t| ≤ D, along x, y
-//!    and z (exact under the saturation, vectorisable); with wider types, 1D distance along x and
+//!    and z (exact under the saturation, vectorisable; each pass only where the next one, or
+//!    the count inside the wall, reads it); with wider types, 1D distance along x and
 //!    Felzenszwalb–Huttenlocher lower envelopes along y and z (the two agree, tested).
 //!    Two exact additions (ninth session; docs/density.md, "Why the small sheet converged
 //!    slowly"): (4b, always) a voxel centre c with R − 2r_p ≤ |c| ≤ R is void if the probe that

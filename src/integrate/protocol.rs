@@ -24,8 +24,9 @@
 //! With `wall.level_tolerance` a level that has not relaxed by then (its window's mean wall
 //! pressure further from the target than the tolerance, relative: the wall is still creeping
 //! in) goes on, one averaging window at a time, until a window's mean is within it or the level
-//! has run `wall.level_max_steps`. After the last level the run is finished. A wall that falls to the radius where D1 = 1, or is
-//! pushed out beyond its start radius, stops the run with a [`WallFault`].
+//! has run `wall.level_max_steps`. After the last level the run is finished. A wall that falls
+//! to the radius where D1 = 1, or is pushed out beyond its start radius, stops the run with a
+//! [`WallFault`].
 //!
 //! The protocol is a small state machine, advanced once per step; its state (the wall's radius
 //! and velocity included) is part of every checkpoint.
