@@ -1230,7 +1230,7 @@ fn cut_edges(
 /// The number of odd bytes of `cells`: of the states, [`FREE`] and [`NOSEED`] (the free voxels
 /// during seeding). Eight bytes at a time, one population count each.
 fn count_odd(cells: &[u8]) -> u64 {
-    const _: () = assert!(FREE % 2 == 1 && NOSEED % 2 == 1 && BLOCKED % 2 == 0 && REACHED % 2 == 0);
+    const _: () = assert!(FREE & 1 == 1 && NOSEED & 1 == 1 && BLOCKED & 1 == 0 && REACHED & 1 == 0);
     let words = cells.chunks_exact(8);
     let tail = words.remainder().iter().filter(|&&s| s % 2 == 1).count() as u64;
     words

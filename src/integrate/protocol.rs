@@ -355,8 +355,8 @@ impl Protocol {
                 }
                 // The level's averaging windows end at level_steps and, while the level goes
                 // on, every average_steps after.
-                let window_end =
-                    s.held >= pc.level_steps && (s.held - pc.level_steps) % pc.average_steps == 0;
+                let window_end = s.held >= pc.level_steps
+                    && (s.held - pc.level_steps).is_multiple_of(pc.average_steps);
                 let level = s.stage;
                 let n = s.block_n as f64;
                 let relaxed = |s: &ProtocolState| {
