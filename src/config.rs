@@ -1182,6 +1182,23 @@ mod tests {
         assert_eq!(again.resolve().unwrap(), c);
     }
 
+    /// Every config in examples/ parses and resolves (what a user copies must run).
+    #[test]
+    fn every_example_config_resolves() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples");
+        let mut n = 0;
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_some_and(|e| e == "toml") {
+                let text = std::fs::read_to_string(&path).unwrap();
+                let c = Config::from_toml(&text).unwrap_or_else(|e| panic!("{path:?}: {e}"));
+                c.resolve().unwrap_or_else(|e| panic!("{path:?}: {e}"));
+                n += 1;
+            }
+        }
+        assert!(n >= 6, "{n} example configs");
+    }
+
     #[test]
     fn unknown_key_is_refused() {
         let e = Config::from_toml(&format!("{MIN}[dynamics]\ntemprature = 1\n")).unwrap_err();
