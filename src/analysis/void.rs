@@ -2107,7 +2107,7 @@ fn window_count(
                 let (ia, ib) = (a.max(-k_in), b.min(k_in));
                 let at = |di: i64| (di - cxs.lo) as usize;
                 if ia <= ib {
-                    count += row[at(ia)..=at(ib)].iter().filter(|&&d| d <= kmax).count() as u64;
+                    count += count_at_most(&row[at(ia)..=at(ib)], kmax);
                 }
                 let ends = if ia <= ib {
                     [(a, ia - 1), (ib + 1, b)]
@@ -2145,6 +2145,27 @@ fn window_count(
     let count = results.iter().map(|r| r.0).sum();
     let slice = want_slice.then(|| results.into_iter().flat_map(|r| r.1).collect());
     (count, slice)
+}
+
+/// The number of bytes of `cells` that are ≤ `kmax`: for kmax < 128 (the default is 22) eight
+/// at a time, the high bit of ((d & 0x7f) + 127 − kmax) | d being set exactly when d > kmax (no
+/// carry leaves a byte), then one population count.
+fn count_at_most(cells: &[u8], kmax: u8) -> u64 {
+    if kmax >= 128 {
+        return cells.iter().filter(|&&d| d <= kmax).count() as u64;
+    }
+    let low = u64::from_ne_bytes([0x7f; 8]);
+    let high = u64::from_ne_bytes([0x80; 8]);
+    let lift = u64::from_ne_bytes([127 - kmax; 8]);
+    let words = cells.chunks_exact(8);
+    let rest = words.remainder();
+    let above: u64 = words
+        .map(|w| {
+            let w = u64::from_ne_bytes(w.try_into().expect("8 bytes"));
+            u64::from(((((w & low) + lift) | w) & high).count_ones())
+        })
+        .sum();
+    (cells.len() - rest.len()) as u64 - above + rest.iter().filter(|&&d| d <= kmax).count() as u64
 }
 
 /// Zeroes `buf[start..start + len]`. The corner balls' runs are short (at most 2r_p/voxel + 1
@@ -2610,6 +2631,35 @@ mod tests {
             let ra = edt_count(&mut a, &geo, true);
             let rb = window_count(&mut b, &geo, reach, true);
             assert_eq!(ra, rb, "trial {trial}");
+        }
+    }
+
+    /// The byte helpers of the passes against their plain definitions.
+    #[test]
+    fn byte_helpers_match_plain_loops() {
+        let mut rng = SplitMix(7);
+        for len in 0..40 {
+            let cells: Vec<u8> = (0..len).map(|_| (rng.next() * 256.0) as u8).collect();
+            for kmax in [0u8, 5, 22, 127, 128, 200, 255] {
+                let plain = cells.iter().filter(|&&d| d <= kmax).count() as u64;
+                assert_eq!(count_at_most(&cells, kmax), plain, "{cells:?} {kmax}");
+            }
+            let states: Vec<u8> = cells.iter().map(|c| c % 4).collect();
+            let odd = states.iter().filter(|&&s| s == FREE || s == NOSEED).count() as u64;
+            assert_eq!(count_odd(&states), odd);
+            for i in 0..=len {
+                let plain = (i..len).find(|&k| states[k] != BLOCKED).unwrap_or(len);
+                assert_eq!(next_open(&states, i), plain);
+            }
+            for start in 0..len {
+                for n in 0..=(len - start).min(17) {
+                    let mut buf = cells.clone();
+                    clear_run(&mut buf, start, n);
+                    let mut want = cells.clone();
+                    want[start..start + n].fill(0);
+                    assert_eq!(buf, want);
+                }
+            }
         }
     }
 
