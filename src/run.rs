@@ -872,6 +872,8 @@ pub fn run(cfg: &Config, dir: &Path, resume: bool, opts: &RunOptions) -> Result<
         sim.protocol.estimated_steps(r_start).map(|s| s + approach),
         sim.sys.step,
     );
+    // The bar's length once pressure levels start or end: the steps to go, within max_steps.
+    let bar_to = |len: u64| bar.set_length(max_steps.map_or(len, |m| len.min(m)));
     let t0 = Instant::now();
     let first_step = sim.sys.step;
     let mut last_ckpt = list_checkpoints(dir).last().cloned();
@@ -951,8 +953,7 @@ pub fn run(cfg: &Config, dir: &Path, resume: bool, opts: &RunOptions) -> Result<
             }
             StepEvent::LevelStarted(k) => {
                 if let Some(levels) = sim.protocol.estimated_steps(r_start) {
-                    let len = step + levels;
-                    bar.set_length(max_steps.map_or(len, |m| len.min(m)));
+                    bar_to(step + levels);
                 }
                 bar.suspend(|| {
                     info!(
@@ -998,7 +999,7 @@ pub fn run(cfg: &Config, dir: &Path, resume: bool, opts: &RunOptions) -> Result<
                         )
                     });
                 }
-                if l.unrelaxed {
+                if let (true, Some(relax)) = (l.unrelaxed, pc.relax) {
                     bar.suspend(|| {
                         warn!(
                             level = l.level,
@@ -1007,16 +1008,14 @@ pub fn run(cfg: &Config, dir: &Path, resume: bool, opts: &RunOptions) -> Result<
                              wall.level_tolerance = {} from its target {:.4} after \
                              wall.level_max_steps = {} steps: the sheet still creeps in; raise \
                              wall.level_max_steps, or the tolerance",
-                            pc.tolerance.unwrap_or(f64::NAN),
+                            relax.tolerance,
                             l.p_star_target,
-                            pc.max_level_steps
+                            relax.max_steps
                         )
                     });
                 }
-                if !l.last {
-                    // A level that went on past wall.level_steps moves the rest along.
-                    let rest = (pc.targets.len() - l.level - 1) as u64 * pc.level_steps;
-                    bar.set_length(max_steps.map_or(step + rest, |m| (step + rest).min(m)));
+                if let Some(rest) = sim.protocol.level_steps_from(l.level + 1) {
+                    bar_to(step + rest);
                 }
                 let row = LevelRow {
                     level: l.level,

@@ -2168,9 +2168,9 @@ fn count_at_most(cells: &[u8], kmax: u8) -> u64 {
     (cells.len() - rest.len()) as u64 - above + rest.iter().filter(|&&d| d <= kmax).count() as u64
 }
 
-/// Zeroes `buf[start..start + len]`. The corner balls' runs are short (at most 2r_p/voxel + 1
-/// cells): one 16-byte masked store where `buf` has room for it (the painted rows end 16 bytes
-/// before the buffer does), instead of a call to memset.
+/// Zeroes `buf[start..start + len]`. The runs of the bead and corner balls are short (at most
+/// 2(r_p + h/2)/voxel + 1 cells): one 16-byte masked store where `buf` has 16 bytes from `start`
+/// (the corner painting's buffer is padded so that it always has), instead of a call to memset.
 fn clear_run(buf: &mut [u8], start: usize, len: usize) {
     if len < 16 {
         if let Some(w) = buf.get_mut(start..start + 16) {

@@ -173,6 +173,14 @@ impl std::fmt::Display for WallFault {
     }
 }
 
+/// A level's end on relaxation: after `level_steps`, a level whose window's mean wall pressure
+/// is further than `tolerance` (relative) from the target gets another window, up to `max_steps`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Relaxation {
+    pub tolerance: f64,
+    pub max_steps: u64,
+}
+
 /// The pressure-controlled wall of `wall.control = "pressure"` (module doc).
 #[derive(Debug, Clone, PartialEq)]
 pub struct PressureControl {
@@ -184,10 +192,9 @@ pub struct PressureControl {
     pub targets: Vec<f64>,
     pub level_steps: u64,
     pub average_steps: u64,
-    /// The relative tolerance |mean P_wall/P_target − 1| that ends a level after `level_steps`
-    /// (none: every level lasts `level_steps`), and the longest a level may then last.
-    pub tolerance: Option<f64>,
-    pub max_level_steps: u64,
+    /// With `wall.level_tolerance`: levels go on until relaxed (none: every level lasts
+    /// `level_steps`).
+    pub relax: Option<Relaxation>,
     /// The radius at which D1 = 1 and the start radius: the wall must stay in between.
     pub r_min: f64,
     pub r_max: f64,
@@ -233,8 +240,10 @@ impl Protocol {
                 p_star,
                 level_steps: w.level_steps.unwrap(),
                 average_steps: w.level_average_steps.unwrap(),
-                tolerance: w.level_tolerance,
-                max_level_steps: w.level_max_steps.unwrap_or(w.level_steps.unwrap()),
+                relax: w.level_tolerance.map(|tolerance| Relaxation {
+                    tolerance,
+                    max_steps: w.level_max_steps.unwrap(),
+                }),
                 r_min: crate::config::radius_for_d1(n, c.h(), 1.0),
                 r_max: w.r_start.unwrap(),
             }
@@ -355,39 +364,38 @@ impl Protocol {
                 }
                 // The level's averaging windows end at level_steps and, while the level goes
                 // on, every average_steps after.
-                let window_end = s.held >= pc.level_steps
-                    && (s.held - pc.level_steps).is_multiple_of(pc.average_steps);
-                let level = s.stage;
-                let n = s.block_n as f64;
-                let relaxed = |s: &ProtocolState| {
-                    pc.tolerance
-                        .is_none_or(|tol| (s.block_sum / n / pc.targets[level] - 1.0).abs() <= tol)
-                };
-                if window_end && !relaxed(s) && s.held + pc.average_steps <= pc.max_level_steps {
-                    // Still creeping: one more window.
-                    s.block_sum = 0.0;
-                    s.r_sum = 0.0;
-                    s.block_n = 0;
-                } else if window_end {
-                    let unrelaxed = !relaxed(s);
-                    let last = level + 1 == pc.targets.len();
-                    event = StepEvent::LevelEnded(LevelResult {
-                        level,
-                        p_star_target: pc.p_star[level],
-                        target: pc.targets[level],
-                        steps: s.held,
-                        pressure: s.block_sum / n,
-                        r_mean: s.r_sum / n,
-                        r_wall: s.radius,
-                        capped: s.capped,
-                        last,
-                        unrelaxed,
-                    });
-                    // After the last level `stage` is one past the end: the ramp is done.
-                    s.stage += 1;
-                    Self::reset_level(s);
-                    if last {
-                        s.phase = Phase::Finished;
+                if s.held >= pc.level_steps
+                    && (s.held - pc.level_steps).is_multiple_of(pc.average_steps)
+                {
+                    let level = s.stage;
+                    let n = s.block_n as f64;
+                    let pressure = s.block_sum / n;
+                    let creeping = pc
+                        .relax
+                        .filter(|r| (pressure / pc.targets[level] - 1.0).abs() > r.tolerance);
+                    if creeping.is_some_and(|r| s.held + pc.average_steps <= r.max_steps) {
+                        // Still creeping in: one more window.
+                        Self::reset_window(s);
+                    } else {
+                        let last = level + 1 == pc.targets.len();
+                        event = StepEvent::LevelEnded(LevelResult {
+                            level,
+                            p_star_target: pc.p_star[level],
+                            target: pc.targets[level],
+                            steps: s.held,
+                            pressure,
+                            r_mean: s.r_sum / n,
+                            r_wall: s.radius,
+                            capped: s.capped,
+                            last,
+                            unrelaxed: creeping.is_some(),
+                        });
+                        // After the last level `stage` is one past the end: the ramp is done.
+                        s.stage += 1;
+                        Self::reset_level(s);
+                        if last {
+                            s.phase = Phase::Finished;
+                        }
                     }
                 }
             }
@@ -405,10 +413,23 @@ impl Protocol {
 
     fn reset_level(s: &mut ProtocolState) {
         s.held = 0;
+        s.capped = 0;
+        Self::reset_window(s);
+    }
+
+    /// Empties the averaging window's sums.
+    fn reset_window(s: &mut ProtocolState) {
         s.block_sum = 0.0;
         s.block_n = 0;
         s.r_sum = 0.0;
-        s.capped = 0;
+    }
+
+    /// Pressure mode: the steps of the levels from `level` on at their least (`level_steps`
+    /// each; a level that goes on past it moves the rest along).
+    pub fn level_steps_from(&self, level: usize) -> Option<u64> {
+        self.pressure
+            .as_ref()
+            .map(|pc| pc.targets.len().saturating_sub(level) as u64 * pc.level_steps)
     }
 
     /// Moves the wall for the step that ends at `step` (after the position update).
@@ -501,7 +522,7 @@ impl Protocol {
     pub fn estimated_steps(&self, r_start: f64) -> Option<u64> {
         let hold_steps: u64 = self.holds.iter().map(|h| h.steps).sum();
         let by_radius = match (&self.pressure, self.stop) {
-            (Some(pc), _) => Some(pc.level_steps * pc.targets.len() as u64),
+            (Some(_), _) => self.level_steps_from(0),
             (None, Some(Stop::Radius(r))) => {
                 Some(((r_start - r) / (self.speed * self.dt)).ceil() as u64 + hold_steps)
             }
@@ -581,8 +602,7 @@ mod pressure_tests {
                 targets,
                 level_steps: 4000,
                 average_steps: 1000,
-                tolerance: None,
-                max_level_steps: 4000,
+                relax: None,
                 r_min: 1.0,
                 r_max: 12.0,
             }),
@@ -693,7 +713,10 @@ mod pressure_tests {
         let with = |tolerance: Option<f64>, max_level_steps: u64| {
             let mut p = protocol(vec![1.0, 3.0], None);
             let pc = p.pressure.as_mut().unwrap();
-            (pc.tolerance, pc.max_level_steps) = (tolerance, max_level_steps);
+            pc.relax = tolerance.map(|tolerance| Relaxation {
+                tolerance,
+                max_steps: max_level_steps,
+            });
             p
         };
         let fixed = level_ends(&run_with(&with(None, 4000), creeping_ball).0);
