@@ -67,6 +67,30 @@ def main():
                 ratio, rse = f"{r:.3f}", f"{r * e:.3f}"
             print(f"{label(v)},{d},{n},{math.exp(m):.4g},{se:.3f},{ratio},{rse}")
 
+    def curve(speed):
+        means = []
+        for t in runs[speed]:
+            ps = [p_star_at(t, d, 0.05)[1] for d in d1s]
+            if all(ps):
+                means.append(statistics.fmean(math.log(p) for p in ps))
+        if not means:
+            return 0, None, None
+        se = statistics.stdev(means) / math.sqrt(len(means)) if len(means) > 1 else float("nan")
+        return len(means), statistics.fmean(means), se
+
+    print()
+    print("speed,curve_d1,seeds,curve_seed_sd,ratio_to_reference,ratio_se")
+    ns, ms, ses = curve(slow)
+    for v in speeds:
+        n, m, se = curve(v)
+        if m is None or ms is None:
+            print(f"{label(v)},{d1s[0]}-{d1s[-1]},{n},,,")
+            continue
+        sd = se * math.sqrt(n) if n > 1 else float("nan")
+        r = math.exp(m - ms)
+        e = math.sqrt((se if n > 1 else 0) ** 2 + (ses if ns > 1 else 0) ** 2)
+        print(f"{label(v)},{d1s[0]}-{d1s[-1]},{n},{sd:.3f},{r:.3f},{r * e:.3f}")
+
 
 if __name__ == "__main__":
     main()

@@ -13,7 +13,7 @@
 //! * `es_over_eb` = E_stretch/E_bend of the snapshot: runs held in an axisymmetric cup show
 //!   E_stretch ≫ E_bend at low D1 (docs/robustness.md); their early rows describe the cup.
 
-use super::void::{void_volume, VoidOptions};
+use super::void::{void_cross_section, void_volume, CrossSection, VoidOptions};
 use super::wedged::wedged_volume;
 use crate::config::Config;
 use crate::io::state::SavedState;
@@ -98,12 +98,14 @@ pub fn snapshot_paths(dir: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
     Ok(snaps)
 }
 
-/// The density rows of every state snapshot of the run in `dir`, in step order.
+/// The density rows of every state snapshot of the run in `dir`, in step order, and the void's
+/// z = 0 cross-section of the last snapshot with its path (computed with that snapshot's row,
+/// not a second time).
 pub fn analyze_run(
     dir: &Path,
     cfg: &Config,
     opts: &DensityOptions,
-) -> Result<Vec<DensityRow>, AnalysisError> {
+) -> Result<(Vec<DensityRow>, Option<(PathBuf, CrossSection)>), AnalysisError> {
     let pressures = step_pressures(&dir.join("thermo.csv"))?;
     let levels_csv = dir.join("levels.csv");
     let levels = if levels_csv.exists() {
@@ -113,27 +115,33 @@ pub fn analyze_run(
     };
     let snaps = snapshot_paths(dir)?;
     let mut rows = Vec::with_capacity(snaps.len());
-    for p in &snaps {
+    let mut section = None;
+    for (k, p) in snaps.iter().enumerate() {
         let saved = SavedState::read(p)?;
         let sim = Simulation::from_saved(cfg, saved, p)?;
-        rows.push(density_row(&sim, &pressures, &levels, opts).map_err(|msg| {
+        let last = k + 1 == snaps.len();
+        let (row, cs) = density_row(&sim, &pressures, &levels, opts, last).map_err(|msg| {
             AnalysisError::Input {
                 path: p.clone(),
                 msg,
             }
-        })?);
+        })?;
+        rows.push(row);
+        section = cs.map(|cs| (p.clone(), cs));
     }
-    Ok(rows)
+    Ok((rows, section))
 }
 
 /// The density row of one state; `pressures` are the thermo rows' (step, pressure), `levels`
-/// the pressure-controlled wall's level ends (empty otherwise).
+/// the pressure-controlled wall's level ends (empty otherwise). With `section`, also the void's
+/// z = 0 cross-section (the same void).
 pub fn density_row(
     sim: &Simulation,
     pressures: &[(u64, f64)],
     levels: &[(u64, f64)],
     opts: &DensityOptions,
-) -> Result<DensityRow, String> {
+    section: bool,
+) -> Result<(DensityRow, Option<CrossSection>), String> {
     let step = sim.sys.step;
     let r = sim.pstate.radius;
     let h = sim.cfg.h();
@@ -152,7 +160,13 @@ pub fn density_row(
         near.iter().sum::<f64>() / near.len() as f64
     };
     let v = 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
-    let void = void_volume(&sim.sys.x, r, &opts.void).map_err(|e| e.to_string())?;
+    let (void, cs) = if section {
+        let cs = void_cross_section(&sim.sys.x, r, &opts.void).map_err(|e| e.to_string())?;
+        (cs.volume, Some(cs))
+    } else {
+        let void = void_volume(&sim.sys.x, r, &opts.void).map_err(|e| e.to_string())?;
+        (void, None)
+    };
     let wedged = wedged_volume(
         &sim.sys.x,
         &sim.sys.sheet.topology.triangles,
@@ -160,7 +174,7 @@ pub fn density_row(
         h / 2.0,
     );
     let e = sim.energies();
-    Ok(DensityRow {
+    let row = DensityRow {
         step,
         r_wall: r,
         p_star: sim.p_star(p),
@@ -172,7 +186,8 @@ pub fn density_row(
         wedged_volume: wedged.volume,
         wedged_pairs: wedged.pairs,
         es_over_eb: e.e_stretch / e.e_bend,
-    })
+    };
+    Ok((row, cs))
 }
 
 /// The void and D2 of one snapshot at the analysis voxel and at half of it.

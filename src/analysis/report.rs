@@ -261,26 +261,32 @@ fn analyze_one(dir: &Path, opts: &AnalyzeOptions, text: &mut String) -> Result<R
         void,
         window: cfg.output.thermo_every.unwrap_or(1000),
     };
-    let rows = analyze_run(dir, &cfg, &dopts)?;
+    let (rows, section) = analyze_run(dir, &cfg, &dopts)?;
     let out = dir.join("analysis");
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
 
-    // A picture of the void in the z = 0 plane of the last state (docs/density.md).
+    // A picture of the void in the z = 0 plane of the last state (docs/density.md): the last
+    // snapshot's, computed with its row, unless a checkpoint is later.
     let last = crate::run::find_state(dir, None)?;
-    let st = crate::evaluate::load_state(&last, None)?;
-    let cs = super::void::void_cross_section(
-        &st.x,
-        st.r_wall.unwrap_or(cfg.wall.r_start.unwrap_or(1.0)),
-        &dopts.void,
-    )
-    .map_err(|e| anyhow::anyhow!("{}: {e}", last.display()))?;
+    let (step, cs) = match section {
+        Some((path, cs)) if path == last => (rows.last().map_or(0, |r| r.step), cs),
+        _ => {
+            let st = crate::evaluate::load_state(&last, None)?;
+            let cs = super::void::void_cross_section(
+                &st.x,
+                st.r_wall.unwrap_or(cfg.wall.r_start.unwrap_or(1.0)),
+                &dopts.void,
+            )
+            .map_err(|e| anyhow::anyhow!("{}: {e}", last.display()))?;
+            (st.step, cs)
+        }
+    };
     let pic = out.join("void_cross_section.png");
     super::plot::write_cross_section(&pic, &cs, 3)
         .map_err(|e| anyhow::anyhow!("{}: {e}", pic.display()))?;
     let _ = writeln!(
         text,
-        "void cross-section (z = 0, step {}) -> {}",
-        st.step,
+        "void cross-section (z = 0, step {step}) -> {}",
         pic.display()
     );
 
