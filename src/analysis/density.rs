@@ -98,14 +98,22 @@ pub fn snapshot_paths(dir: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
     Ok(snaps)
 }
 
-/// The density rows of every state snapshot of the run in `dir`, in step order, and the void's
-/// z = 0 cross-section of the last snapshot with its path (computed with that snapshot's row,
-/// not a second time).
+/// What [`analyze_run`] finds in a run.
+pub struct RunDensities {
+    /// A row per state snapshot, in step order.
+    pub rows: Vec<DensityRow>,
+    /// The last snapshot's path and the z = 0 cross-section of its void (computed with its row,
+    /// not a second time).
+    pub last_section: Option<(PathBuf, CrossSection)>,
+}
+
+/// The density rows of every state snapshot of the run in `dir`, and the last one's void
+/// cross-section.
 pub fn analyze_run(
     dir: &Path,
     cfg: &Config,
     opts: &DensityOptions,
-) -> Result<(Vec<DensityRow>, Option<(PathBuf, CrossSection)>), AnalysisError> {
+) -> Result<RunDensities, AnalysisError> {
     let pressures = step_pressures(&dir.join("thermo.csv"))?;
     let levels_csv = dir.join("levels.csv");
     let levels = if levels_csv.exists() {
@@ -115,7 +123,7 @@ pub fn analyze_run(
     };
     let snaps = snapshot_paths(dir)?;
     let mut rows = Vec::with_capacity(snaps.len());
-    let mut section = None;
+    let mut last_section = None;
     for (k, p) in snaps.iter().enumerate() {
         let saved = SavedState::read(p)?;
         let sim = Simulation::from_saved(cfg, saved, p)?;
@@ -127,9 +135,9 @@ pub fn analyze_run(
             }
         })?;
         rows.push(row);
-        section = cs.map(|cs| (p.clone(), cs));
+        last_section = cs.map(|cs| (p.clone(), cs));
     }
-    Ok((rows, section))
+    Ok(RunDensities { rows, last_section })
 }
 
 /// The density row of one state; `pressures` are the thermo rows' (step, pressure), `levels`

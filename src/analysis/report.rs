@@ -12,7 +12,7 @@
 //! D1 at every thermo row (D1 and P* are in thermo.csv, so that curve is as dense as the thermo
 //! output; D2 needs the snapshots' geometry).
 
-use super::density::{analyze_run, voxel_check, DensityOptions, DensityRow};
+use super::density::{analyze_run, voxel_check, DensityOptions, DensityRow, RunDensities};
 use super::fit::{fit_power_law, PowerLaw, Region, MIN_POINTS};
 use super::plot::{write_loglog, write_panels, Legend, LogLog, Series, Style, VLine};
 use super::whole_range::{fit_whole_range, Form, WholeRangeFit};
@@ -261,14 +261,14 @@ fn analyze_one(dir: &Path, opts: &AnalyzeOptions, text: &mut String) -> Result<R
         void,
         window: cfg.output.thermo_every.unwrap_or(1000),
     };
-    let (rows, section) = analyze_run(dir, &cfg, &dopts)?;
+    let RunDensities { rows, last_section } = analyze_run(dir, &cfg, &dopts)?;
     let out = dir.join("analysis");
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
 
     // A picture of the void in the z = 0 plane of the last state (docs/density.md): the last
     // snapshot's, computed with its row, unless a checkpoint is later.
     let last = crate::run::find_state(dir, None)?;
-    let (step, cs) = match section {
+    let (step, cs) = match last_section {
         Some((path, cs)) if path == last => (rows.last().map_or(0, |r| r.step), cs),
         _ => {
             let st = crate::evaluate::load_state(&last, None)?;
