@@ -2956,6 +2956,11 @@ mod tests {
         assert!((closed.void_volume / outer - 1.0).abs() < 0.02);
         assert!(big.volume.void_volume - closed.void_volume > 0.9 * inner);
         assert!((small.volume.void_volume - closed.void_volume).abs() < 0.02 * inner);
+        // The section's void is the void (`crumple analyze` takes the last snapshot's from it).
+        for hole in [1.0, 3.0] {
+            let cs = void_cross_section(&shell_with_hole(hole), rw, &opts).unwrap();
+            assert_eq!(cs.volume, void_volume(&shell_with_hole(hole), rw, &opts).unwrap());
+        }
         // The centre cell of the z = 0 section: void with the big hole, "other" without.
         let c = big.width / 2;
         assert_eq!(big.cells[c * big.width + c], CELL_VOID);
