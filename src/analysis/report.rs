@@ -149,6 +149,19 @@ fn whole_window(
     }
 }
 
+/// Whether `p_min` lies above the middle of the ln P* range of `points` (the positive ones): an
+/// automatic window there is the upper end of the curve, not the low-pressure law the window is
+/// meant to find.
+fn upper_half(points: &[(f64, f64)], p_min: f64) -> bool {
+    let (lo, hi) = points
+        .iter()
+        .filter(|&&(p, _)| p > 0.0 && p.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &(p, _)| {
+            (a.min(p.ln()), b.max(p.ln()))
+        });
+    lo < hi && p_min.ln() > 0.5 * (lo + hi)
+}
+
 /// Fits a series: `points` all of it (for the figure), `fit_points` the part after the cup.
 fn fit_series(
     name: &'static str,
@@ -167,6 +180,13 @@ fn fit_series(
                 f.s, f.s_lo, f.s_hi, f.alpha, f.alpha_lo, f.alpha_hi, f.n, f.p_min, f.p_max,
                 if f.automatic { "found automatically" } else { "given" }, f.rms
             );
+            // (D2 falls before it rises: its power law can only be the upper part.)
+            if f.automatic && !falls_first && upper_half(fit_points, f.p_min) {
+                let _ = writeln!(
+                    text,
+                    "{name}: note: that window lies in the upper half of the series' ln P* range, where a curve bends towards its maximal density: it is the widest one power law within the tolerance, not a low-pressure one; --fit-range LO:HI fits a given window"
+                );
+            }
         }
         None => {
             let _ = writeln!(
@@ -992,6 +1012,28 @@ mod tests {
             voxel_check: false,
             boots: 10,
         }
+    }
+
+    /// The note on an automatic window: above the middle of ln P* (zero pressures left out).
+    #[test]
+    fn upper_half_is_the_middle_of_ln_p() {
+        let pts = [
+            (0.0, 0.1),
+            (1e-3, 0.1),
+            (1e-2, 0.2),
+            (1e-1, 0.3),
+            (1.0, 0.4),
+            (10.0, 0.5),
+        ];
+        // ln P* from ln 1e-3 to ln 10: the middle is ln 0.1.
+        assert!(!upper_half(&pts, 1e-3));
+        assert!(!upper_half(&pts, 0.099));
+        assert!(upper_half(&pts, 0.101));
+        assert!(upper_half(&pts, 1.0));
+        assert!(
+            !upper_half(&pts[..2], 1e-3),
+            "one positive pressure has no range"
+        );
     }
 
     /// Without a power-law window the whole-range fits of D2 start where it is lowest (it falls,

@@ -2959,7 +2959,10 @@ mod tests {
         // The section's void is the void (`crumple analyze` takes the last snapshot's from it).
         for hole in [1.0, 3.0] {
             let cs = void_cross_section(&shell_with_hole(hole), rw, &opts).unwrap();
-            assert_eq!(cs.volume, void_volume(&shell_with_hole(hole), rw, &opts).unwrap());
+            assert_eq!(
+                cs.volume,
+                void_volume(&shell_with_hole(hole), rw, &opts).unwrap()
+            );
         }
         // The centre cell of the z = 0 section: void with the big hole, "other" without.
         let c = big.width / 2;
