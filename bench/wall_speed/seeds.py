@@ -1,12 +1,13 @@
 #!/usr/bin/env python3
 """Summary of bench/wall_speed/seeds.sh: per wall speed, P* at equal D1 averaged over seeds.
 
-    python3 bench/wall_speed/seeds.py OUT_DIR [D1,D1,...] [REFERENCE_SPEED]
+    python3 bench/wall_speed/seeds.py OUT_DIR [D1,D1,...] [REFERENCE_SPEED] [HALF_WIDTH]
 
 Runs are OUT_DIR/r{R0}_v{speed}_s{seed}{tag}/ (finished ones, marked .done; a tag such as
 `_adaptive` makes a series of its own, labelled `{speed}{tag}`). For each D1 (default
 0.03,0.05,0.07,0.1,0.14,0.2,0.3,0.4,0.48) and run, P* is the local least-squares estimate of
-bench/compare_runs.py (thermo rows within ±5% of D1). Prints, per speed and D1, the number of
+bench/compare_runs.py (thermo rows with |ln D1 − ln D1_0| < HALF_WIDTH, default 0.05; a fast wall
+in a small ball may leave fewer than two rows that close: 0.08 then). Prints, per speed and D1, the number of
 seeds, the geometric mean P* and the standard error of ln P* over seeds, and the ratio of the
 geometric mean to that of the reference series (a label such as 0.03 or 0.03_adaptive; default
 the slowest untagged speed) with its standard error (in units of the ratio).
@@ -38,7 +39,8 @@ def main():
         sys.exit(f"no finished runs in {out}")
     speeds = sorted(runs, key=lambda k: (-k[0], k[1]))
     label = lambda k: f"{k[0]:g}{k[1]}"  # noqa: E731
-    if len(sys.argv) > 3:
+    half = float(sys.argv[4]) if len(sys.argv) > 4 else 0.05
+    if len(sys.argv) > 3 and sys.argv[3]:
         slow = next((k for k in speeds if label(k) == sys.argv[3]), None)
         if slow is None:
             sys.exit(f"no series {sys.argv[3]}; have {', '.join(label(k) for k in speeds)}")
@@ -46,7 +48,7 @@ def main():
         slow = [k for k in speeds if not k[1]][-1]
 
     def stats(speed, d1):
-        logs = [math.log(p) for _, p in (p_star_at(t, d1, 0.05) for t in runs[speed]) if p]
+        logs = [math.log(p) for _, p in (p_star_at(t, d1, half) for t in runs[speed]) if p]
         if not logs:
             return 0, None, None
         se = statistics.stdev(logs) / math.sqrt(len(logs)) if len(logs) > 1 else float("nan")
@@ -70,7 +72,7 @@ def main():
     def curve(speed):
         means = []
         for t in runs[speed]:
-            ps = [p_star_at(t, d, 0.05)[1] for d in d1s]
+            ps = [p_star_at(t, d, half)[1] for d in d1s]
             if all(ps):
                 means.append(statistics.fmean(math.log(p) for p in ps))
         if not means:
