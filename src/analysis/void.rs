@@ -1648,7 +1648,7 @@ fn corner_centres(
                     let row = &state[(k * ny + j) * nx..][..nx];
                     let f = &mut flags[(j / EXPOSE_BLOCK) * nb_blocks[0]..][..nb_blocks[0]];
                     for (flag, chunk) in f.iter_mut().zip(row.chunks(EXPOSE_BLOCK)) {
-                        *flag |= chunk.contains(&REACHED);
+                        *flag |= contains_byte(chunk, REACHED);
                     }
                 }
             }
@@ -1684,8 +1684,11 @@ fn corner_centres(
                     |j, lo, hi| {
                         let row =
                             ((k - boxed[2].lo) as usize * ny + (j - boxed[1].lo) as usize) * nx;
-                        state[row + (lo - boxed[0].lo) as usize..=row + (hi - boxed[0].lo) as usize]
-                            .contains(&REACHED)
+                        contains_byte(
+                            &state[row + (lo - boxed[0].lo) as usize
+                                ..=row + (hi - boxed[0].lo) as usize],
+                            REACHED,
+                        )
                     },
                 )
             })
@@ -2008,7 +2011,7 @@ fn window_count(
         for s in part.iter_mut() {
             *s = if *s == REACHED { 0 } else { inf };
         }
-        if !part.contains(&0) || part.iter().all(|&d| d == 0) {
+        if !part.contains(&0) || !any_nonzero(part) {
             return;
         }
         let src = part.to_vec();
@@ -2037,11 +2040,8 @@ fn window_count(
             let spans: Vec<Option<(usize, usize)>> =
                 (0..ny).map(|j| span(bys.lo + j as i64, dk)).collect();
             for (j, b) in busy.iter_mut().enumerate() {
-                *b = spans[j].is_some_and(|(a, b)| {
-                    slab[j * nx + ci0 + a..=j * nx + ci0 + b]
-                        .iter()
-                        .any(|&d| d != 0)
-                });
+                *b = spans[j]
+                    .is_some_and(|(a, b)| any_nonzero(&slab[j * nx + ci0 + a..=j * nx + ci0 + b]));
             }
             if !busy.contains(&true) {
                 return;
@@ -2181,6 +2181,35 @@ fn clear_run(buf: &mut [u8], start: usize, len: usize) {
         }
     }
     buf[start..start + len].fill(0);
+}
+
+/// Whether `cells` holds the byte `b`: eight bytes at a time (the word w ^ b·0x01…01 has a zero
+/// byte exactly when (x − 0x01…01) & !x & 0x80…80 ≠ 0), where `contains` calls memchr once per
+/// short slice (the exposure blocks' 8-byte chunks).
+fn contains_byte(cells: &[u8], b: u8) -> bool {
+    let ones = u64::from_ne_bytes([1; 8]);
+    let high = u64::from_ne_bytes([0x80; 8]);
+    let pat = u64::from(b) * ones;
+    let mut words = cells.chunks_exact(8);
+    for w in &mut words {
+        let x = u64::from_ne_bytes(w.try_into().expect("8 bytes")) ^ pat;
+        if x.wrapping_sub(ones) & !x & high != 0 {
+            return true;
+        }
+    }
+    words.remainder().iter().any(|&c| c == b)
+}
+
+/// Whether a byte of `cells` is not zero: the OR of 64 bytes at a time (vectorised), where a
+/// byte-by-byte search scans the all-zero rows of a loose ball to their end.
+fn any_nonzero(cells: &[u8]) -> bool {
+    let mut chunks = cells.chunks_exact(64);
+    for c in &mut chunks {
+        if c.iter().fold(0u8, |a, &d| a | d) != 0 {
+            return true;
+        }
+    }
+    chunks.remainder().iter().any(|&d| d != 0)
 }
 
 /// `out[i] = min(out[i], src[i] + c)` (saturating) over the common length: the one operation of
@@ -2644,6 +2673,29 @@ mod tests {
                 let plain = cells.iter().filter(|&&d| d <= kmax).count() as u64;
                 assert_eq!(count_at_most(&cells, kmax), plain, "{cells:?} {kmax}");
             }
+            for b in [0u8, 1, 2, 0x80, 0xff] {
+                assert_eq!(
+                    contains_byte(&cells, b),
+                    cells.contains(&b),
+                    "{cells:?} {b}"
+                );
+            }
+            let sparse: Vec<u8> = cells.iter().map(|&c| if c < 250 { 0 } else { c }).collect();
+            assert_eq!(any_nonzero(&sparse), sparse.iter().any(|&d| d != 0));
+            assert!(!any_nonzero(&vec![0u8; len]));
+        }
+        for len in [63usize, 64, 65, 130, 200] {
+            for at in 0..len {
+                let mut one = vec![0u8; len];
+                one[at] = 1 + (at % 255) as u8;
+                assert!(any_nonzero(&one), "{len} {at}");
+                let mut row = vec![3u8; len];
+                row[at] = REACHED;
+                assert!(contains_byte(&row, REACHED) && !contains_byte(&row, 4));
+            }
+        }
+        for len in 0..40 {
+            let cells: Vec<u8> = (0..len).map(|_| (rng.next() * 256.0) as u8).collect();
             let states: Vec<u8> = cells.iter().map(|c| c % 4).collect();
             let odd = states.iter().filter(|&&s| s == FREE || s == NOSEED).count() as u64;
             assert_eq!(count_odd(&states), odd);
