@@ -2197,7 +2197,12 @@ fn contains_byte(cells: &[u8], b: u8) -> bool {
             return true;
         }
     }
-    words.remainder().iter().any(|&c| c == b)
+    // The tail is shorter than a word: a loop, not a memchr call.
+    let mut found = false;
+    for &c in words.remainder() {
+        found |= c == b;
+    }
+    found
 }
 
 /// Whether a byte of `cells` is not zero: the OR of 64 bytes at a time (vectorised), where a
