@@ -66,7 +66,9 @@
 //! cost". The corners (3b) add O(N_exposed·n_nb²) for the triples (n_nb the beads within
 //! 2(r_p + h/2) whose circle with the bead no single bead covers, a few in a sheet) and one
 //! painted probe ball per corner: 0.1–0.6 s per paper-size snapshot (247 172 corners on the
-//! flat sheet).
+//! flat sheet). The byte grid is kept from call to call (the largest so far, until the process
+//! ends: 2.3 × 10⁸ bytes for a flat paper-size sheet), so that a run's snapshots do not each
+//! fault in and zero a fresh one.
 //!
 //! # Errors
 //! [`void_volume`] and [`void_cross_section`] return [`VoidError`] for non-positive or non-finite
@@ -605,23 +607,25 @@ fn compute(
     // --- Step 2: free probe centres. Beads binned by the z slabs they touch. ---
     let near: Vec<Vec3> = x.iter().copied().filter(|p| touches(p)).collect();
     let bins = Bins::new(&near, 2, bzs, rb, v);
-    let mut state = vec![BLOCKED; nx * ny * nz];
+    let mut state = grid_buffer(nx * ny * nz);
     state
         .par_chunks_mut(nxy)
         .enumerate()
         .for_each(|(kb, slab)| {
             let dk = bzs.lo + kb as i64;
+            // Every byte is written: the buffer may hold the last call's grid.
             for (jb, row) in slab.chunks_mut(nx).enumerate() {
                 let dj = bys.lo + jb as i64;
                 let h = half_height(dk * dk + dj * dj, probe2);
-                if h < 0 {
+                let (lo, hi) = ((-h).max(bxs.lo), h.min(bxs.hi));
+                if h < 0 || lo > hi {
+                    row.fill(BLOCKED);
                     continue;
                 }
-                let lo = (-h).max(bxs.lo);
-                let hi = h.min(bxs.hi);
-                if lo <= hi {
-                    row[(lo - bxs.lo) as usize..=(hi - bxs.lo) as usize].fill(FREE);
-                }
+                let (a, b) = ((lo - bxs.lo) as usize, (hi - bxs.lo) as usize);
+                row[..a].fill(BLOCKED);
+                row[a..=b].fill(FREE);
+                row[b + 1..].fill(BLOCKED);
             }
             let zk = dk as f64 * v;
             for &b in bins.get(dk) {
@@ -734,7 +738,9 @@ fn compute(
         voxel: v,
     };
     let (core_count, core_slice) = if inf <= u8::MAX as u64 {
-        window_count(&mut state, &geo, reach as usize, want_slice)
+        let counted = window_count(&mut state, &geo, reach as usize, want_slice);
+        keep_grid_buffer(state);
+        counted
     } else if inf <= u16::MAX as u64 {
         let mut g: Vec<u16> = state
             .par_iter()
@@ -846,6 +852,31 @@ fn compute(
         },
         slice,
     ))
+}
+
+/// The byte grid of the last [`compute`], kept for the next: a paper-size box is 2 × 10⁸ bytes,
+/// and taken afresh from the system its pages are faulted in and zeroed by the kernel on every
+/// call (≈ 10⁵ page faults, a tenth of a loose snapshot's D2). Calls that overlap take their own.
+static GRID: std::sync::Mutex<Vec<u8>> = std::sync::Mutex::new(Vec::new());
+
+/// A byte buffer of `len` for the grid, of unspecified content: the kept one when it is large
+/// enough, else a new one (zeroed lazily by the system: faster than writing a reused one).
+fn grid_buffer(len: usize) -> Vec<u8> {
+    let mut kept = std::mem::take(&mut *GRID.lock().unwrap_or_else(|e| e.into_inner()));
+    if kept.capacity() < len {
+        return vec![BLOCKED; len];
+    }
+    // Within the capacity: no reallocation; only a part beyond the last length is written here.
+    kept.resize(len, BLOCKED);
+    kept
+}
+
+/// Keeps `grid` for the next call unless a larger one is kept already.
+fn keep_grid_buffer(grid: Vec<u8>) {
+    let mut kept = GRID.lock().unwrap_or_else(|e| e.into_inner());
+    if grid.capacity() > kept.capacity() {
+        *kept = grid;
+    }
 }
 
 /// The seed shell: voxel centres c with `seed2` < |c|²/voxel² ≤ `probe2`, `r_probe` = R − r_p.
@@ -2430,6 +2461,30 @@ mod tests {
         let mut x: Vec<Vec3> = (0..1500).map(|_| rng.in_ball(5.0)).collect();
         x.extend(fibonacci_shell(3.0, 0.8));
         x
+    }
+
+    /// The kept grid buffer holds the last call's bytes: a call after a larger or a different
+    /// one gives what it gives alone.
+    #[test]
+    fn a_kept_grid_does_not_leak_into_the_next_call() {
+        let opts = VoidOptions::for_thickness(H);
+        let cases = [
+            (clump(3), 8.0),
+            (fibonacci_shell(4.0, 0.8), 6.0),
+            (clump(4), 9.0),
+        ];
+        let first: Vec<VoidVolume> = cases
+            .iter()
+            .map(|(x, r)| void_volume(x, *r, &opts).unwrap())
+            .collect();
+        for order in [[2, 0, 1], [1, 2, 0], [0, 0, 2]] {
+            for k in order {
+                assert_eq!(
+                    void_volume(&cases[k].0, cases[k].1, &opts).unwrap(),
+                    first[k]
+                );
+            }
+        }
     }
 
     /// The run fill reaches exactly the voxels a breadth-first fill over 6-neighbours reaches,
