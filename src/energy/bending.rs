@@ -363,18 +363,30 @@ impl HingeLoop<'_> {
             }
         } else {
             let (tp, yn) = self.state;
+            // sin and cos of a rest angle; a hinge that never yielded has θ_p = +0 exactly.
+            let rest = |theta_p: f64| {
+                if theta_p.to_bits() == 0 {
+                    (0.0, 1.0)
+                } else {
+                    theta_p.sin_cos()
+                }
+            };
             for l in (0..LANES).take(len) {
                 let (sin, cos, h) = (lanes.sin[l], lanes.cos[l], ids[l]);
                 // SAFETY: hinge h is visited by exactly one task; written only with a law.
-                let theta_p = unsafe {
+                let (sp, cp) = unsafe {
+                    let (mut sp, mut cp) = rest(*tp.get(h));
                     if let Some(law) = self.law {
-                        if lanes.ok[l] {
-                            law.return_map(sin.atan2(cos), tp.get(h), yn.get(h));
+                        // The exact map (its atan2) only where the hinge may yield.
+                        if lanes.ok[l]
+                            && !PlasticLaw::surely_elastic(cos * cp + sin * sp, *yn.get(h))
+                            && law.return_map(sin.atan2(cos), tp.get(h), yn.get(h))
+                        {
+                            (sp, cp) = rest(*tp.get(h));
                         }
                     }
-                    *tp.get(h)
+                    (sp, cp)
                 };
-                let (sp, cp) = theta_p.sin_cos();
                 de[l] = self.kappa * (sin * cp - cos * sp);
             }
         }

@@ -54,6 +54,17 @@ impl PlasticLaw {
         }
     }
 
+    /// Whether a hinge whose elastic angle φ = θ − θ_p has cosine `cos_phi` is surely within its
+    /// yield angle φ_c = `yield_now` (< π), so that [`Self::return_map`] would leave it alone: 1 −
+    /// cos is increasing on [0, π] and 1 − cos φ_c ≥ φ_c²/2 − φ_c⁴/24, so 1 − cos φ below that
+    /// (less a margin far above round-off) means |φ| < φ_c. It spares the hinge loop the
+    /// `atan2` of every hinge that stays elastic; the hinges near yield take the exact map.
+    #[inline(always)]
+    pub fn surely_elastic(cos_phi: f64, yield_now: f64) -> bool {
+        let y2 = yield_now * yield_now;
+        1.0 - cos_phi < 0.5 * y2 * (1.0 - y2 / 12.0) - 1e-12
+    }
+
     /// The return map for a hinge now at angle θ; returns whether it yielded.
     #[inline(always)]
     pub fn return_map(&self, theta: f64, theta_p: &mut f64, yield_now: &mut f64) -> bool {
@@ -112,6 +123,50 @@ impl PlasticLaw {
 
 #[cfg(test)]
 mod tests {
+    /// Wherever the screen says "surely elastic", the return map does not yield.
+    #[test]
+    fn surely_elastic_never_hides_a_yield() {
+        let law = PlasticLaw {
+            yield_angle: 10f64.to_radians(),
+            hardening: 0.5,
+        };
+        let mut h = 0x9E37_79B9_7F4A_7C15u64;
+        let mut next = || {
+            h ^= h << 13;
+            h ^= h >> 7;
+            h ^= h << 17;
+            (h >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut screened, mut near) = (0, 0);
+        for _ in 0..200_000 {
+            let yield_now = law.yield_angle + 2.0 * next();
+            let theta_p = 4.0 * (next() - 0.5);
+            // Angles near the yield angle on both sides, and anywhere.
+            let theta = if next() < 0.5 {
+                theta_p
+                    + (yield_now + 1e-6 * (next() - 0.5)) * if next() < 0.5 { 1.0 } else { -1.0 }
+            } else {
+                wrap(std::f64::consts::TAU * (next() - 0.5))
+            };
+            let (s, c) = theta.sin_cos();
+            let (sp, cp) = theta_p.sin_cos();
+            if PlasticLaw::surely_elastic(c * cp + s * sp, yield_now) {
+                screened += 1;
+                let (mut tp, mut yn) = (theta_p, yield_now);
+                assert!(
+                    !law.return_map(s.atan2(c), &mut tp, &mut yn),
+                    "{theta} {theta_p} {yield_now}"
+                );
+                assert_eq!((tp, yn), (theta_p, yield_now));
+                near += usize::from(wrap(theta - theta_p).abs() > yield_now - 1e-4);
+            }
+        }
+        assert!(
+            screened > 20_000 && near > 0,
+            "screened {screened}, near the yield {near}"
+        );
+    }
+
     use super::*;
 
     /// The plastic work is what the return map takes out of the hinge's energy κ̃(1 − cos φ),
