@@ -123,6 +123,8 @@ impl PlasticLaw {
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+
     /// Wherever the screen says "surely elastic", the return map does not yield.
     #[test]
     fn surely_elastic_never_hides_a_yield() {
@@ -166,8 +168,6 @@ mod tests {
             "screened {screened}, near the yield {near}"
         );
     }
-
-    use super::*;
 
     /// The plastic work is what the return map takes out of the hinge's energy κ̃(1 − cos φ),
     /// step by step, along a path that loads, unloads, reverses and reloads: equal up to the
