@@ -1,8 +1,8 @@
 #!/bin/bash
 # Alternating A/B timing of two crumple binaries on one and two threads.
 #   bench/thread_ab.sh OLD_BINARY NEW_BINARY [ROUNDS] > FILE; python3 bench/thread_ab_summary.py FILE
-# States: the initial sheet of examples/paper.toml and, when runs/paper exists (the paper run,
-# `crumple run examples/paper.toml --out runs/paper`), its snapshots at D1 = 0.1 and 0.3.
+# States: the initial sheet of examples/paper.toml (its adaptive dt) and, when runs/paper exists
+# (the speed-0.1 paper run of docs/density.md), its snapshots at D1 = 0.1 and 0.3.
 # One line per timing: round, state, OLD|NEW, threads, then the bench row's s/bead-step and
 # phases (neighbour, bonded, WCA, wall, integrate). STEPS (default 1000) sets the steps.
 set -euo pipefail
@@ -14,7 +14,7 @@ for r in $(seq "$ROUNDS"); do
     if [ "$st" = flat ]; then
       A="bench examples/paper.toml --steps $STEPS --no-output"
     else
-      A="bench examples/paper.toml --from runs/paper --step $st --steps $STEPS --no-output"
+      A="bench runs/paper/config.toml --from runs/paper --step $st --steps $STEPS --no-output"
     fi
     for t in 1 2; do
       for b in OLD NEW; do

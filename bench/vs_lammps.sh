@@ -16,8 +16,14 @@ cargo build --release --quiet
 bin=$PWD/target/release/crumple
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
-# The same model in both codes: no triangle barrier (LAMMPS has no counterpart).
-awk '/^\[triangle_barrier\]/{skip=1; next} /^\[/{skip=0} !skip' "$cfg" > "$work/model.toml"
+# The same model in both codes: no triangle barrier (LAMMPS has no counterpart), and one fixed
+# time step: an adaptive step (examples/paper.toml's) is replaced by the fixed default, since
+# LAMMPS runs one dt and the comparison is at the same dt.
+awk 'NR == FNR { if (/^\[/) d = /^\[dynamics\]/; if (d && /^adaptive_dt *= *true/) a = 1; next }
+     /^\[/ { skip = /^\[triangle_barrier\]/; d = /^\[dynamics\]/ }
+     skip { next }
+     a && d && /^(adaptive_[a-z_]*|dt) *=/ { next }
+     { print }' "$cfg" "$cfg" > "$work/model.toml"
 printf '\n[triangle_barrier]\nsigma = 0.0\n' >> "$work/model.toml"
 from=()
 if [ -n "$run_dir" ]; then from=(--from "$run_dir" --step "$state_step"); fi

@@ -5,7 +5,7 @@
 //! # The standard states
 //! | name | what |
 //! |---|---|
-//! | `flat-r30`, `flat-r60`, `flat-r130`, `flat-r260` | the initial sheet of the paper's model (examples/paper.toml: h = 0.9, k_B = 1000, elastic, wall speed 0.1) at R0 = 30 … 260; `flat-r130` is examples/paper.toml's own |
+//! | `flat-r30`, `flat-r60`, `flat-r130`, `flat-r260` | the initial sheet of the paper's model (examples/paper.toml: h = 0.9, k_B = 1000, elastic) at R0 = 30 … 260, run at the fixed default dt and wall speed 0.1 (what the LAMMPS comparison runs, one fixed dt in both codes; examples/paper.toml itself runs the adaptive dt at speed 0.03); `flat-r130` starts from examples/paper.toml's own sheet |
 //! | `crumpled-d0.1`, `crumpled-d0.3` | bench/r60_crumple.toml (R0 = 60, k_B = 1000) crumpled to D1 = 0.1 and 0.3 |
 //!
 //! Groups: `size-series` (the four flat sheets), `standard` (flat-r130 and the two crumpled
@@ -49,7 +49,7 @@ pub const STATES: [(&str, &str); 6] = [
     ("flat-r60", "initial sheet of the paper's model, R0 = 60"),
     (
         "flat-r130",
-        "initial sheet of examples/paper.toml (R0 = 130, the paper's sheet)",
+        "initial sheet of examples/paper.toml (R0 = 130, the paper's sheet), fixed dt",
     ),
     ("flat-r260", "initial sheet of the paper's model, R0 = 260"),
     (
@@ -148,7 +148,10 @@ pub fn expand(names: &[String]) -> Result<Vec<&'static str>, BenchError> {
     Ok(out)
 }
 
-/// The paper's model (examples/paper.toml) at disc radius `r0`, with crumple's default output.
+/// The paper's model (examples/paper.toml's sheet and material) at disc radius `r0`, with the
+/// fixed default dt, wall speed 0.1 and crumple's default output: the benchmark states run one
+/// fixed step, as LAMMPS does in the comparison, so that their figures stay comparable from
+/// session to session.
 pub fn paper_config(r0: f64) -> Config {
     let text = format!(
         "[sheet]\nr0 = {r0:?}\nh = 0.9\n[material]\nk_bend = 1000.0\nplastic = false\n[wall]\nspeed = 0.1\n[stop]\nd1 = 0.5\n"
@@ -1204,10 +1207,20 @@ mod tests {
             .unwrap()
             .resolve()
             .unwrap();
-        assert_eq!(
-            config_for("flat-r130").unwrap().physics_hash(),
-            paper.physics_hash()
-        );
+        let bench = config_for("flat-r130").unwrap();
+        // The same sheet, material and everything else; only the time step and the wall speed
+        // are the benchmark's own.
+        let mut same = paper.clone();
+        same.dynamics.adaptive_dt = bench.dynamics.adaptive_dt;
+        same.dynamics.adaptive_omega_dt = bench.dynamics.adaptive_omega_dt;
+        same.dynamics.adaptive_every = bench.dynamics.adaptive_every;
+        same.dynamics.dt = bench.dynamics.dt;
+        same.wall.speed = bench.wall.speed;
+        assert_eq!(same.physics_hash(), bench.physics_hash());
+        assert_ne!(paper.physics_hash(), bench.physics_hash());
+        let a = Simulation::new(&paper).unwrap();
+        let b = Simulation::new(&bench).unwrap();
+        assert_eq!(a.sys.x, b.sys.x, "the same initial sheet");
         assert_eq!(crate::config::bead_count(130.0, 0.9), 62143);
     }
 

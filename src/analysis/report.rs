@@ -17,8 +17,8 @@ use super::fit::{fit_power_law, PowerLaw, Region, MIN_POINTS};
 use super::plot::{write_loglog, write_panels, Legend, LogLog, Series, Style, VLine};
 use super::whole_range::{fit_whole_range, Form, WholeRangeFit};
 use super::work::{
-    crumpled_from, cup_end, fit_offset_power, predicted_exponent, r_range_of_window, work_rows,
-    Table, WorkRow, CUP_D1_MAX, CUP_RATIO,
+    balance_before_contact, crumpled_from, cup_end, fit_offset_power, predicted_exponent,
+    r_range_of_window, work_rows, Table, WorkRow, CUP_D1_MAX, CUP_RATIO,
 };
 use crate::config::read_resolved as read_config;
 use crate::config::{Config, ModuliKind};
@@ -503,6 +503,16 @@ fn work_analysis(
                 w.w,
                 (b - w.w) / w.w
             );
+            if let Some((step, e)) = balance_before_contact(&res.work) {
+                if e != 0.0 {
+                    let _ = writeln!(
+                        text,
+                        "work: of that, {e:.4e} ({:+.2e}) before the wall's first work (to step {step}: the initial sheet's perturbation relaxing); the compression's own {:+.2e} relative",
+                        e / w.w,
+                        (b - w.w - e) / w.w
+                    );
+                }
+            }
         }
     }
     match (&fit, &loglog) {

@@ -192,6 +192,17 @@ pub fn work_rows(t: &Table) -> Result<Vec<WorkRow>, String> {
     Ok(out)
 }
 
+/// The balance's error acquired before the wall did any work: the step of the last row with
+/// W = 0 and its balance − W (`None` without the engine's columns or before any work). In those
+/// steps the initial sheet's perturbation relaxes (at paper size ≈ 10⁶ energy units, nearly all
+/// taken by the bath within a few thousand steps, at temperatures up to ≈ 0.4), and the
+/// integrator's error in that hot transient grows with the time step; the compression's own
+/// error is the final one less this.
+pub fn balance_before_contact(rows: &[WorkRow]) -> Option<(u64, f64)> {
+    let k = rows.iter().position(|w| w.w != 0.0)?.checked_sub(1)?;
+    Some((rows[k].step, rows[k].balance? - rows[k].w))
+}
+
 /// E_stretch/E_bend above which a row is taken for the axisymmetric cup of docs/robustness.md
 /// (a crumpled sheet stores comparable stretching and bending energy, a single ridge
 /// E_stretch/E_bend = 1/5; the cup 20–160).
@@ -534,6 +545,33 @@ mod tests {
         assert!((last.w_integral - w_end).abs() < 1e-5 * w_end);
         // The balance: Δe_total + q_bath + q_limit = 0.9 W + 0.1 W.
         assert!((last.balance.unwrap() - w_end).abs() < 1e-9 * w_end);
+        assert_eq!(balance_before_contact(&rows), Some((rows[0].step, 0.0)));
+    }
+
+    #[test]
+    fn the_error_before_the_first_contact_is_told_apart() {
+        let (_d, path, _, _) = synthetic(true);
+        let mut rows = work_rows(&Table::read(&path).unwrap()).unwrap();
+        // A relaxation of 100 rows before the wall touches, in which 7 units go missing.
+        let first = rows.iter().position(|w| w.w != 0.0).unwrap();
+        for (k, w) in rows.iter_mut().enumerate() {
+            if k < first + 100 {
+                w.w = 0.0;
+            }
+            if k > 50 {
+                w.balance = w.balance.map(|b| b + 7.0);
+            }
+        }
+        let at = rows[first + 99].step;
+        let (step, err) = balance_before_contact(&rows).unwrap();
+        assert_eq!(step, at);
+        assert!((err - (rows[first + 99].balance.unwrap())).abs() < 1e-12);
+        assert!(err >= 7.0);
+        // No work at all, or no engine columns: nothing to tell.
+        assert_eq!(balance_before_contact(&rows[..first + 50]), None);
+        let (_d2, plain, _, _) = synthetic(false);
+        let rows = work_rows(&Table::read(&plain).unwrap()).unwrap();
+        assert_eq!(balance_before_contact(&rows), None);
     }
 
     #[test]
