@@ -552,21 +552,24 @@ mod tests {
     fn the_error_before_the_first_contact_is_told_apart() {
         let (_d, path, _, _) = synthetic(true);
         let mut rows = work_rows(&Table::read(&path).unwrap()).unwrap();
-        // A relaxation of 100 rows before the wall touches, in which 7 units go missing.
+        // A relaxation of 100 rows before the wall touches, in which 7 units go missing at row
+        // 51; the error is carried to the end, and the compression adds none.
         let first = rows.iter().position(|w| w.w != 0.0).unwrap();
         for (k, w) in rows.iter_mut().enumerate() {
+            let lost = if k > 50 { 7.0 } else { 0.0 };
             if k < first + 100 {
                 w.w = 0.0;
-            }
-            if k > 50 {
-                w.balance = w.balance.map(|b| b + 7.0);
+                w.balance = Some(lost);
+            } else {
+                w.balance = w.balance.map(|b| b + lost);
             }
         }
-        let at = rows[first + 99].step;
-        let (step, err) = balance_before_contact(&rows).unwrap();
-        assert_eq!(step, at);
-        assert!((err - (rows[first + 99].balance.unwrap())).abs() < 1e-12);
-        assert!(err >= 7.0);
+        assert_eq!(
+            balance_before_contact(&rows),
+            Some((rows[first + 99].step, 7.0))
+        );
+        let last = rows.last().unwrap();
+        assert!((last.balance.unwrap() - last.w - 7.0).abs() < 1e-9 * last.w);
         // No work at all, or no engine columns: nothing to tell.
         assert_eq!(balance_before_contact(&rows[..first + 50]), None);
         let (_d2, plain, _, _) = synthetic(false);
