@@ -377,10 +377,8 @@ impl HingeLoop<'_> {
                 let (sp, cp) = unsafe {
                     let (mut sp, mut cp) = rest(*tp.get(h));
                     if let Some(law) = self.law {
-                        // The exact map (its atan2) only where the hinge may yield.
                         if lanes.ok[l]
-                            && !PlasticLaw::surely_elastic(cos * cp + sin * sp, *yn.get(h))
-                            && law.return_map(sin.atan2(cos), tp.get(h), yn.get(h))
+                            && law.return_map_screened(sin, cos, (sp, cp), tp.get(h), yn.get(h))
                         {
                             (sp, cp) = rest(*tp.get(h));
                         }

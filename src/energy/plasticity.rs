@@ -65,6 +65,23 @@ impl PlasticLaw {
         1.0 - cos_phi < 0.5 * y2 * (1.0 - y2 / 12.0) - 1e-12
     }
 
+    /// The return map for a hinge given by sin θ, cos θ and the sine and cosine `rest` of its
+    /// rest angle θ_p (what the hinge loop's lanes have): the exact map, with its `atan2`, only
+    /// where [`Self::surely_elastic`] leaves a yield possible; returns whether it yielded.
+    #[inline(always)]
+    pub fn return_map_screened(
+        &self,
+        sin: f64,
+        cos: f64,
+        rest: (f64, f64),
+        theta_p: &mut f64,
+        yield_now: &mut f64,
+    ) -> bool {
+        let (sp, cp) = rest;
+        !Self::surely_elastic(cos * cp + sin * sp, *yield_now)
+            && self.return_map(sin.atan2(cos), theta_p, yield_now)
+    }
+
     /// The return map for a hinge now at angle θ; returns whether it yielded.
     #[inline(always)]
     pub fn return_map(&self, theta: f64, theta_p: &mut f64, yield_now: &mut f64) -> bool {
@@ -125,20 +142,17 @@ impl PlasticLaw {
 mod tests {
     use super::*;
 
-    /// Wherever the screen says "surely elastic", the return map does not yield.
+    /// Wherever the screen says "surely elastic", the return map does not yield, and the
+    /// screened map equals the exact one.
     #[test]
     fn surely_elastic_never_hides_a_yield() {
         let law = PlasticLaw {
             yield_angle: 10f64.to_radians(),
             hardening: 0.5,
         };
-        let mut h = 0x9E37_79B9_7F4A_7C15u64;
-        let mut next = || {
-            h ^= h << 13;
-            h ^= h >> 7;
-            h ^= h << 17;
-            (h >> 11) as f64 / (1u64 << 53) as f64
-        };
+        use rand_chacha::rand_core::{RngCore, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let mut next = || (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
         let (mut screened, mut near) = (0, 0);
         for _ in 0..200_000 {
             let yield_now = law.yield_angle + 2.0 * next();
@@ -152,6 +166,15 @@ mod tests {
             };
             let (s, c) = theta.sin_cos();
             let (sp, cp) = theta_p.sin_cos();
+            // The screened map does what the exact one does, state and all.
+            let (mut tp0, mut yn0) = (theta_p, yield_now);
+            let (mut tp1, mut yn1) = (theta_p, yield_now);
+            assert_eq!(
+                law.return_map(s.atan2(c), &mut tp0, &mut yn0),
+                law.return_map_screened(s, c, (sp, cp), &mut tp1, &mut yn1),
+                "{theta} {theta_p} {yield_now}"
+            );
+            assert_eq!((tp0, yn0), (tp1, yn1));
             if PlasticLaw::surely_elastic(c * cp + s * sp, yield_now) {
                 screened += 1;
                 let (mut tp, mut yn) = (theta_p, yield_now);
