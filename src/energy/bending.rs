@@ -471,7 +471,15 @@ impl HingeLoop<'_> {
 }
 
 /// The hinge loop's lane buffers (every field written before it is read, per group of eight).
+///
+/// Page-aligned, which makes the compiler realign the loop's whole stack frame: these 2.6 KB
+/// are stored and reloaded for every eight hinges, between the loads of positions and the
+/// stores of forces, and where they fell in a page depended on the caller's stack depth. At
+/// some depths the loop ran 15–25% slower (4K aliasing of loads with pending stores is the
+/// likely mechanism; docs/performance.md, fourteenth session); with the frame on a page
+/// boundary it runs at the fast end whatever the caller.
 #[derive(Default)]
+#[repr(C, align(4096))]
 struct Scratch {
     lanes: HingeLanes,
     fs: Lanes3,
