@@ -203,10 +203,23 @@ impl NeighborList {
             *slot += 1;
         }
         let order = &self.order;
-        for (d, col) in self.sorted_x.iter_mut().enumerate() {
+        for col in &mut self.sorted_x {
             col.resize(n, 0.0);
-            team_fill(col, |k| x[order[k] as usize][d]);
         }
+        // One gather of each bead for its three coordinates (three passes cost three random
+        // reads of every bead, and did not scale with threads).
+        let cols = self.sorted_x.each_mut().map(|c| SharedMut(c.as_mut_ptr()));
+        team_chunks(n.div_ceil(CHUNK), |c| {
+            for k in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                let p = x[order[k] as usize];
+                // SAFETY: chunk c's stretch of the columns is this call's only, inside them.
+                unsafe {
+                    *cols[0].get(k) = p.x;
+                    *cols[1].get(k) = p.y;
+                    *cols[2].get(k) = p.z;
+                }
+            }
+        });
 
         let reach2 = reach * reach;
         let (bstart, [sx, sy, sz]) = (&self.bucket_start, &self.sorted_x);
