@@ -2031,7 +2031,10 @@ fn window_count(
     // x pass: each row's span, from the row's reached flags within D of it. A part without a
     // zero stays infinite, one of zeros stays zero.
     let inf = geo.inf as u8;
-    g.par_chunks_mut(nx).enumerate().for_each(|(r, row)| {
+    // The copies a pass reads from live in buffers kept per rayon job, not one allocation per
+    // row or slab (a slab is larger than malloc's mmap threshold: each copy cost a map, page
+    // faults and an unmap).
+    g.par_chunks_mut(nx).enumerate().for_each_init(Vec::new, |src, (r, row)| {
         let (dj, dk) = (bys.lo + (r % ny) as i64, bzs.lo + (r / ny) as i64);
         let Some((a, b)) = span(towards(dj), towards(dk)) else {
             return;
@@ -2045,14 +2048,16 @@ fn window_count(
         if !part.contains(&0) || !any_nonzero(part) {
             return;
         }
-        let src = part.to_vec();
+        src.clear();
+        src.extend_from_slice(part);
+        let src = &src[..];
         let o = a - sa;
         let out = &mut part[o..=b - sa];
         for (t, &c) in kernel.iter().enumerate().skip(1) {
             if o >= t {
                 min_add(out, &src[o - t..], c);
             } else if let Some(out) = out.get_mut(t - o..) {
-                min_add(out, &src, c);
+                min_add(out, src, c);
             }
             if let Some(right) = src.get(o + t..) {
                 min_add(out, right, c);
@@ -2066,7 +2071,7 @@ fn window_count(
     g.par_chunks_mut(nxy)
         .zip(busy.par_chunks_mut(ny))
         .enumerate()
-        .for_each(|(kb, (slab, busy))| {
+        .for_each_init(Vec::new, |src, (kb, (slab, busy))| {
             let dk = towards(bzs.lo + kb as i64);
             let spans: Vec<Option<(usize, usize)>> =
                 (0..ny).map(|j| span(bys.lo + j as i64, dk)).collect();
@@ -2077,7 +2082,8 @@ fn window_count(
             if !busy.contains(&true) {
                 return;
             }
-            let src = slab.to_vec();
+            src.clear();
+            src.extend_from_slice(slab);
             for r in (0..ny).filter(|&r| busy[r]) {
                 let Some((a, b)) = spans[r] else { continue };
                 let (a, len) = (ci0 + a, b - a + 1);
