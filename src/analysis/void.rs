@@ -2031,39 +2031,40 @@ fn window_count(
     // x pass: each row's span, from the row's reached flags within D of it. A part without a
     // zero stays infinite, one of zeros stays zero.
     let inf = geo.inf as u8;
-    // The copies a pass reads from live in buffers kept per rayon job, not one allocation per
-    // row or slab (a slab is larger than malloc's mmap threshold: each copy cost a map, page
-    // faults and an unmap).
-    g.par_chunks_mut(nx).enumerate().for_each_init(Vec::new, |src, (r, row)| {
-        let (dj, dk) = (bys.lo + (r % ny) as i64, bzs.lo + (r / ny) as i64);
-        let Some((a, b)) = span(towards(dj), towards(dk)) else {
-            return;
-        };
-        let (a, b) = (a + ci0, b + ci0);
-        let (sa, sb) = (a.saturating_sub(reach), (b + reach).min(nx - 1));
-        let part = &mut row[sa..=sb];
-        for s in part.iter_mut() {
-            *s = if *s == REACHED { 0 } else { inf };
-        }
-        if !part.contains(&0) || !any_nonzero(part) {
-            return;
-        }
-        src.clear();
-        src.extend_from_slice(part);
-        let src = &src[..];
-        let o = a - sa;
-        let out = &mut part[o..=b - sa];
-        for (t, &c) in kernel.iter().enumerate().skip(1) {
-            if o >= t {
-                min_add(out, &src[o - t..], c);
-            } else if let Some(out) = out.get_mut(t - o..) {
-                min_add(out, src, c);
+    // The copies a pass reads from live in buffers kept per rayon job: one allocation per job
+    // instead of one per row and per slab (a flat start's slab is 1.4 MB).
+    g.par_chunks_mut(nx)
+        .enumerate()
+        .for_each_init(Vec::new, |src, (r, row)| {
+            let (dj, dk) = (bys.lo + (r % ny) as i64, bzs.lo + (r / ny) as i64);
+            let Some((a, b)) = span(towards(dj), towards(dk)) else {
+                return;
+            };
+            let (a, b) = (a + ci0, b + ci0);
+            let (sa, sb) = (a.saturating_sub(reach), (b + reach).min(nx - 1));
+            let part = &mut row[sa..=sb];
+            for s in part.iter_mut() {
+                *s = if *s == REACHED { 0 } else { inf };
             }
-            if let Some(right) = src.get(o + t..) {
-                min_add(out, right, c);
+            if !part.contains(&0) || !any_nonzero(part) {
+                return;
             }
-        }
-    });
+            src.clear();
+            src.extend_from_slice(part);
+            let src = &src[..];
+            let o = a - sa;
+            let out = &mut part[o..=b - sa];
+            for (t, &c) in kernel.iter().enumerate().skip(1) {
+                if o >= t {
+                    min_add(out, &src[o - t..], c);
+                } else if let Some(out) = out.get_mut(t - o..) {
+                    min_add(out, src, c);
+                }
+                if let Some(right) = src.get(o + t..) {
+                    min_add(out, right, c);
+                }
+            }
+        });
     // y pass: per slab, row by row. Only rows holding a nonzero distance in their span can
     // change (most rows of a loose ball are all reached, all zero); which rows those are, per
     // slab, is kept for the z pass (a row of zeros stays one: the z pass's span lies in it).
