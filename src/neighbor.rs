@@ -11,7 +11,7 @@
 //! run resumed from a checkpoint rebuilds its list at a different step and still reproduces the
 //! uninterrupted run exactly.
 
-use crate::par::{team_chunks, team_fill, SharedMut, CHUNK};
+use crate::par::{chunk, team_chunks, team_fill, SharedMut, CHUNK};
 use crate::sheet::Topology;
 use crate::Vec3;
 
@@ -210,7 +210,7 @@ impl NeighborList {
         // reads of every bead, and did not scale with threads).
         let cols = self.sorted_x.each_mut().map(|c| SharedMut(c.as_mut_ptr()));
         team_chunks(n.div_ceil(CHUNK), |c| {
-            for k in c * CHUNK..((c + 1) * CHUNK).min(n) {
+            for k in chunk(c, n) {
                 let p = x[order[k] as usize];
                 // SAFETY: chunk c's stretch of the columns is this call's only, inside them.
                 unsafe {

@@ -22,6 +22,12 @@ use std::time::{Duration, Instant};
 /// Chunk length of deterministic reductions and of per-bead parallel loops.
 pub const CHUNK: usize = 1024;
 
+/// The items of chunk `c` of `0..n`.
+#[inline(always)]
+pub fn chunk(c: usize, n: usize) -> Range<usize> {
+    c * CHUNK..((c + 1) * CHUNK).min(n)
+}
+
 /// Σ f(i) for i in 0..n, bit-identical for any number of threads.
 pub fn det_sum<F>(n: usize, f: F) -> f64
 where
@@ -32,7 +38,7 @@ where
         .into_par_iter()
         .map(|c| {
             let mut s = 0.0;
-            for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
+            for i in chunk(c, n) {
                 s += f(i);
             }
             s
@@ -127,7 +133,7 @@ pub fn team_fill<T: Send>(out: &mut [T], f: impl Fn(usize) -> T + Sync) {
     let n = out.len();
     let dst = SharedMut(out.as_mut_ptr());
     team_chunks(n.div_ceil(CHUNK), |c| {
-        let r = c * CHUNK..((c + 1) * CHUNK).min(n);
+        let r = chunk(c, n);
         let first = r.start;
         // SAFETY: chunk c's stretch belongs to this call only, inside `out`.
         for (k, o) in unsafe { dst.slice(r) }.iter_mut().enumerate() {

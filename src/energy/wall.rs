@@ -3,7 +3,7 @@
 //! the beads' normal forces on the wall over its area, P = Σ(−U'(d)) / (4πR²) = −∂E_wall/∂V.
 
 use super::{EnergyTerm, Fault, WcaForm};
-use crate::par::{det_sum, team_chunks, SharedMut, CHUNK};
+use crate::par::{chunk, det_sum, team_chunks, SharedMut, CHUNK};
 use crate::sheet::Topology;
 use crate::Vec3;
 use rayon::prelude::*;
@@ -103,7 +103,7 @@ impl Wall {
         team_chunks(chunks, |c| {
             // SAFETY: chunk c belongs to this call only; f has n entries, the partials
             // `chunks`.
-            let (fc, part) = unsafe { (fs.slice(c * CHUNK..((c + 1) * CHUNK).min(n)), ps.get(c)) };
+            let (fc, part) = unsafe { (fs.slice(chunk(c, n)), ps.get(c)) };
             let mut sum = 0.0;
             for (k, fi) in fc.iter_mut().enumerate() {
                 let i = c * CHUNK + k;

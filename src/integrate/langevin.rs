@@ -51,7 +51,7 @@
 //! (seed, step, bead) and is uniform with the right variance, √12·U(−1/2, 1/2), as in LAMMPS'
 //! `fix langevin`: the second moments, which set temperatures, are those of Gaussian noise.
 
-use crate::par::{team_chunks, SharedMut, CHUNK};
+use crate::par::{chunk, team_chunks, SharedMut, CHUNK};
 use crate::rng::Noise;
 use crate::Vec3;
 use rayon::prelude::*;
@@ -144,7 +144,7 @@ impl Langevin {
             SharedMut(self.partial.as_mut_ptr()),
         );
         team_chunks(chunks, |c| {
-            let beads = c * CHUNK..((c + 1) * CHUNK).min(n);
+            let beads = chunk(c, n);
             // SAFETY: chunk c belongs to this call only; x, v and the partials have
             // `n` and `chunks` entries.
             let (xc, vc, part) =

@@ -36,7 +36,7 @@
 
 use crate::config::Config;
 use crate::energy::Model;
-use crate::par::{team_fill, CHUNK};
+use crate::par::{chunk, team_fill, CHUNK};
 use crate::Vec3;
 
 /// The run's time t = t0 + (step − s0)·dt; (t0, s0) move to the current step whenever dt
@@ -155,7 +155,7 @@ pub fn stiffest_and_fastest(
     scratch.resize(n.div_ceil(CHUNK), [0.0; 3]);
     team_fill(scratch, |c| {
         let mut m = [0.0f64; 3];
-        for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
+        for i in chunk(c, n) {
             let ci = model.wca.bead_curvature(x, i) + model.wall.bead_curvature(x[i].length());
             m = [
                 m[0].max(ci),
