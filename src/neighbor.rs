@@ -11,7 +11,7 @@
 //! run resumed from a checkpoint rebuilds its list at a different step and still reproduces the
 //! uninterrupted run exactly.
 
-use crate::par::{chunk, team_chunks, team_fill, SharedMut, CHUNK};
+use crate::par::{chunk, share, team_chunks, team_fill, SharedMut, Team, CHUNK};
 use crate::sheet::Topology;
 use crate::Vec3;
 
@@ -28,12 +28,15 @@ pub struct NeighborList {
     bucket_of: Vec<u32>,
     bucket_start: Vec<u32>,
     order: Vec<u32>,
+    sort: BucketSort,
     /// Positions in bucket order, one array per coordinate (the AVX-512 candidate test reads
     /// eight at a time).
     sorted_x: [Vec<f64>; 3],
     /// Per chunk of beads in bucket order: their list lengths and their lists, as the build
     /// finds them.
     chunk_lists: Vec<(Vec<u32>, Vec<u32>)>,
+    /// Per chunk of beads: the list lengths before it (the starts' prefix sum).
+    chunk_sums: Vec<u32>,
     /// Number of builds so far.
     pub builds: u64,
     /// max |x − x_ref|² of the positions the next [`Self::update`] gets, when whoever moved the
@@ -92,6 +95,121 @@ fn bucket(c: [i64; 3], mask: u64, bits: u32) -> usize {
     )
 }
 
+/// Fine buckets per coarse bin of [`sort_by_bucket`]: a bin's cursors (4 KB) stay in L1.
+const BIN_BITS: u32 = 10;
+
+/// Scratch of [`sort_by_bucket`], kept from build to build.
+#[derive(Debug, Clone, Default)]
+struct BucketSort {
+    /// Per piece of the team's sweep, its beads per coarse bin; then where they go.
+    coarse: Vec<u32>,
+    /// Where each coarse bin's beads start in `by_bin` (bins + 1 entries).
+    bin_start: Vec<u32>,
+    /// The beads ordered by coarse bin (by index within a bin).
+    by_bin: Vec<u32>,
+    /// Per piece: the cursors of one bin's buckets.
+    cursors: Vec<Vec<u32>>,
+}
+
+impl BucketSort {
+    fn bytes(&self) -> usize {
+        (self.coarse.capacity() + self.bin_start.capacity() + self.by_bin.capacity()) * 4
+            + self.cursors.iter().map(Vec::capacity).sum::<usize>() * 4
+    }
+}
+
+/// Sorts the beads 0..n by bucket (`bucket_of`, each below `table`, a power of two), stably:
+/// `order` lists the beads bucket by bucket and by index within a bucket, and bucket b is
+/// `order[start[b]..start[b + 1]]` (`start` gets table + 1 entries). Two passes on the team: by
+/// the bucket's high bits into coarse bins, then by the low bits within each bin. A stable
+/// sort's result is unique, so it does not depend on how the passes are split between threads
+/// (a serial counting sort took a tenth of a flat sheet's build on two threads).
+fn sort_by_bucket(
+    bucket_of: &[u32],
+    table: usize,
+    s: &mut BucketSort,
+    order: &mut Vec<u32>,
+    start: &mut Vec<u32>,
+) {
+    let n = bucket_of.len();
+    assert!(table.is_power_of_two() && n < u32::MAX as usize);
+    let shift = BIN_BITS.min(table.trailing_zeros());
+    let bins = table >> shift;
+    let width = 1usize << shift;
+    let team = Team::current();
+    let pieces = team.pieces();
+    s.coarse.resize(pieces * bins, 0);
+    let coarse = SharedMut(s.coarse.as_mut_ptr());
+    team.run(|p| {
+        // SAFETY: piece p's row of the histograms is this call's only.
+        let h = unsafe { coarse.slice(p * bins..(p + 1) * bins) };
+        h.fill(0);
+        for &b in &bucket_of[share(n, p, pieces)] {
+            h[(b >> shift) as usize] += 1;
+        }
+    });
+    // Offsets bin by bin and, within a bin, piece by piece (the pieces hold the beads in order).
+    s.bin_start.resize(bins + 1, 0);
+    let mut acc = 0u32;
+    for bin in 0..bins {
+        s.bin_start[bin] = acc;
+        for p in 0..pieces {
+            let c = &mut s.coarse[p * bins + bin];
+            (*c, acc) = (acc, acc + *c);
+        }
+    }
+    s.bin_start[bins] = acc;
+    s.by_bin.resize(n, 0);
+    let by_bin = SharedMut(s.by_bin.as_mut_ptr());
+    team.run(|p| {
+        // SAFETY: piece p's row is this call's only; the offsets of distinct (bin, piece) pairs
+        // are disjoint stretches of `by_bin`, inside it.
+        let next = unsafe { coarse.slice(p * bins..(p + 1) * bins) };
+        let beads = share(n, p, pieces);
+        for (i, &b) in beads.clone().zip(&bucket_of[beads]) {
+            let slot = &mut next[(b >> shift) as usize];
+            unsafe { *by_bin.get(*slot as usize) = i as u32 };
+            *slot += 1;
+        }
+    });
+    order.resize(n, 0);
+    start.resize(table + 1, 0);
+    s.cursors.resize_with(pieces, Vec::new);
+    let (by_bin, bin_start) = (&s.by_bin, &s.bin_start);
+    let (cursors, dst, starts) = (
+        SharedMut(s.cursors.as_mut_ptr()),
+        SharedMut(order.as_mut_ptr()),
+        SharedMut(start.as_mut_ptr()),
+    );
+    team.run(|p| {
+        // SAFETY: piece p's cursors are this call's only.
+        let cur = unsafe { cursors.get(p) };
+        cur.resize(width, 0);
+        for bin in share(bins, p, pieces) {
+            let lo = bin * width;
+            let beads = &by_bin[bin_start[bin] as usize..bin_start[bin + 1] as usize];
+            cur.fill(0);
+            for &i in beads {
+                cur[bucket_of[i as usize] as usize - lo] += 1;
+            }
+            // SAFETY: bin `bin`'s buckets lo..lo + width are this piece's only, inside `start`.
+            let st = unsafe { starts.slice(lo..lo + width) };
+            let mut acc = bin_start[bin];
+            for (s, c) in st.iter_mut().zip(cur.iter_mut()) {
+                *s = acc;
+                (*c, acc) = (acc, acc + *c);
+            }
+            for &i in beads {
+                let c = &mut cur[bucket_of[i as usize] as usize - lo];
+                // SAFETY: the bin's beads go to its own stretch of `order`, one slot each.
+                unsafe { *dst.get(*c as usize) = i };
+                *c += 1;
+            }
+        }
+    });
+    start[table] = n as u32;
+}
+
 impl NeighborList {
     pub fn new(cutoff: f64, skin: f64) -> Self {
         NeighborList {
@@ -103,8 +221,10 @@ impl NeighborList {
             bucket_of: Vec::new(),
             bucket_start: Vec::new(),
             order: Vec::new(),
+            sort: BucketSort::default(),
             sorted_x: [Vec::new(), Vec::new(), Vec::new()],
             chunk_lists: Vec::new(),
+            chunk_sums: Vec::new(),
             builds: 0,
             moved2: None,
         }
@@ -185,23 +305,13 @@ impl NeighborList {
         team_fill(&mut self.bucket_of, |i| {
             bucket(cell_of(x[i], inv), mask, bits) as u32
         });
-        // Counts at b + 2, prefix sums, then a fill that advances bucket_start[b + 1] from the
-        // start of bucket b to its end: bucket b ends up as bucket_start[b]..bucket_start[b + 1]
-        // with no second array of cursors.
-        self.bucket_start.clear();
-        self.bucket_start.resize(table + 2, 0);
-        for &b in &self.bucket_of {
-            self.bucket_start[b as usize + 2] += 1;
-        }
-        for k in 0..=table {
-            self.bucket_start[k + 1] += self.bucket_start[k];
-        }
-        self.order.resize(n, 0);
-        for (i, &b) in self.bucket_of.iter().enumerate() {
-            let slot = &mut self.bucket_start[b as usize + 1];
-            self.order[*slot as usize] = i as u32;
-            *slot += 1;
-        }
+        sort_by_bucket(
+            &self.bucket_of,
+            table,
+            &mut self.sort,
+            &mut self.order,
+            &mut self.bucket_start,
+        );
         let order = &self.order;
         for col in &mut self.sorted_x {
             col.resize(n, 0.0);
@@ -231,6 +341,10 @@ impl NeighborList {
         let nchunks = n.div_ceil(CHUNK);
         self.chunk_lists.resize_with(nchunks, Default::default);
         let bufs = SharedMut(self.chunk_lists.as_mut_ptr());
+        // Each bead's list length at start[i + 1], written as its chunk finds it.
+        self.start.resize(n + 1, 0);
+        self.start[0] = 0;
+        let starts = SharedMut(self.start.as_mut_ptr());
         team_chunks(nchunks, |c| {
             // SAFETY: chunk c's buffers are this call's only.
             let (counts, out) = unsafe { bufs.get(c) };
@@ -330,22 +444,45 @@ impl NeighborList {
                 out.truncate(len);
                 counts.push((len - before) as u32);
             }
+            for (k, &cnt) in counts.iter().enumerate() {
+                // SAFETY: `order` is a permutation: each bead's entry is written once.
+                unsafe { *starts.get(order[lo + k] as usize + 1) = cnt };
+            }
         });
         let chunks = &self.chunk_lists;
 
-        // Lists in bead order: each bead's start, then every chunk copies its lists in place.
-        self.start.clear();
-        self.start.resize(n + 1, 0);
-        for (c, (counts, _)) in chunks.iter().enumerate() {
-            for (k, &cnt) in counts.iter().enumerate() {
-                self.start[order[c * CHUNK + k] as usize + 1] = cnt;
+        // Lists in bead order: each bead's start (a prefix sum, chunk by chunk of beads), then
+        // every chunk copies its lists in place.
+        self.chunk_sums.resize(nchunks, 0);
+        let sums = SharedMut(self.chunk_sums.as_mut_ptr());
+        let beads_of = |c: usize| {
+            let r = chunk(c, n);
+            r.start + 1..r.end + 1
+        };
+        team_chunks(nchunks, |c| {
+            // SAFETY: chunk c's entries are this call's only.
+            unsafe { *sums.get(c) = starts.slice(beads_of(c)).iter().sum() };
+        });
+        let mut acc = 0u32;
+        for s in &mut self.chunk_sums {
+            (*s, acc) = (acc, acc + *s);
+        }
+        let sums = &self.chunk_sums;
+        team_chunks(nchunks, |c| {
+            let mut acc = sums[c];
+            // SAFETY: chunk c's entries are this call's only.
+            for s in unsafe { starts.slice(beads_of(c)) } {
+                acc += *s;
+                *s = acc;
             }
+        });
+        // Every entry is overwritten below: only a longer list is extended (zeroed).
+        let total = self.start[n] as usize;
+        if self.list.len() > total {
+            self.list.truncate(total);
+        } else {
+            self.list.resize(total, 0);
         }
-        for i in 0..n {
-            self.start[i + 1] += self.start[i];
-        }
-        self.list.clear();
-        self.list.resize(self.start[n] as usize, 0);
         let (start, dst) = (&self.start, SharedMut(self.list.as_mut_ptr()));
         team_chunks(nchunks, |c| {
             let (counts, out) = &chunks[c];
@@ -370,6 +507,7 @@ impl NeighborList {
         self.x_ref.capacity() * 24
             + (self.start.capacity() + self.list.capacity()) * 4
             + (self.bucket_of.capacity() + self.bucket_start.capacity() + self.order.capacity()) * 4
+            + self.sort.bytes()
             + self.sorted_x.iter().map(Vec::capacity).sum::<usize>() * 8
     }
 }
@@ -491,6 +629,52 @@ mod tests {
                 })
                 .collect();
             assert_eq!(nl.neighbors(i), &brute[..], "bead {i}");
+        }
+    }
+
+    /// The parallel counting sort is the stable sort by bucket, on any number of threads, for
+    /// tables of one coarse bin and of many, empty buckets and crowded ones included.
+    #[test]
+    fn bucket_sort_is_the_stable_sort() {
+        let mut seed = 99u64;
+        let mut rnd = |m: u64| {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 33) % m
+        };
+        for (n, table) in [
+            (0, 16),
+            (1, 16),
+            (37, 64),
+            (3000, 1024),
+            (5000, 1 << 14),
+            (20000, 1 << 16),
+        ] {
+            // Half the beads in a few crowded buckets, the rest anywhere.
+            let bucket_of: Vec<u32> = (0..n)
+                .map(|i| if i % 2 == 0 { rnd(table as u64) } else { rnd(5) * 7 } as u32)
+                .collect();
+            let mut want: Vec<u32> = (0..n as u32).collect();
+            want.sort_by_key(|&i| bucket_of[i as usize]);
+            let want_start: Vec<u32> = (0..=table)
+                .map(|b| bucket_of.iter().filter(|&&k| (k as usize) < b).count() as u32)
+                .collect();
+            for threads in [1, 2, 3] {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
+                let (order, start) = pool.install(|| {
+                    let (mut s, mut order, mut start) = (BucketSort::default(), vec![], vec![]);
+                    // Twice: the kept scratch of the first call must not leak into the second.
+                    sort_by_bucket(&bucket_of, table, &mut s, &mut order, &mut start);
+                    sort_by_bucket(&bucket_of, table, &mut s, &mut order, &mut start);
+                    (order, start)
+                });
+                assert_eq!(order, want, "n {n}, table {table}, {threads} threads");
+                assert_eq!(start, want_start, "n {n}, table {table}, {threads} threads");
+            }
         }
     }
 
