@@ -98,13 +98,66 @@ pub fn share(n: usize, t: usize, nt: usize) -> Range<usize> {
 /// of items `0..k`; `cum(0) = 0`, non-decreasing): contiguous, each share holding about 1/nt of
 /// the total cost.
 pub fn weighted_share(n: usize, cum: impl Fn(usize) -> u64, t: usize, nt: usize) -> Range<usize> {
+    weighted_between(n, cum, |k| (k as u128, nt as u128), t, nt)
+}
+
+/// Relative sizes of the pieces of one thread's stretch of a [`Team`] sweep, in the order the
+/// thread computes them: the largest first, the smallest last, where the sweep ends and where
+/// another thread takes pieces from. The end of a sweep is then balanced to 1/33 of a stretch
+/// instead of 1/8, with as few claims as equal pieces.
+const PIECE_SIZES: [u64; PIECES_PER_THREAD] = [8, 8, 6, 4, 3, 2, 1, 1];
+
+/// Where the boundary `k` (0..=pieces) between the pieces of a team sweep lies, as the fraction
+/// num/den of the sweep's work: each thread's stretch is an equal part, cut by [`PIECE_SIZES`]
+/// (equal pieces when `pieces` is not a whole number of stretches).
+fn piece_cut(k: usize, pieces: usize) -> (u128, u128) {
+    if !pieces.is_multiple_of(PIECES_PER_THREAD) {
+        return (k as u128, pieces as u128);
+    }
+    let stretch: u64 = PIECE_SIZES.iter().sum();
+    let (t, j) = (k / PIECES_PER_THREAD, k % PIECES_PER_THREAD);
+    let within: u64 = PIECE_SIZES[..j].iter().sum();
+    (
+        (t as u64 * stretch + within) as u128,
+        (pieces / PIECES_PER_THREAD) as u128 * stretch as u128,
+    )
+}
+
+/// Piece `piece` of a team sweep of `pieces` over the items `0..n` (see [`piece_cut`]).
+pub fn piece_share(n: usize, piece: usize, pieces: usize) -> Range<usize> {
+    let at = |k: usize| {
+        let (num, den) = piece_cut(k, pieces);
+        (n as u128 * num / den) as usize
+    };
+    at(piece)..at(piece + 1)
+}
+
+/// [`piece_share`] of items with the cost prefix sums `cum` (as in [`weighted_share`]).
+pub fn weighted_piece(
+    n: usize,
+    cum: impl Fn(usize) -> u64,
+    piece: usize,
+    pieces: usize,
+) -> Range<usize> {
+    weighted_between(n, cum, |k| piece_cut(k, pieces), piece, pieces)
+}
+
+/// The items between the cost fractions `frac(t)` and `frac(t + 1)` (num, den; `frac(nt)` = 1).
+fn weighted_between(
+    n: usize,
+    cum: impl Fn(usize) -> u64,
+    frac: impl Fn(usize) -> (u128, u128),
+    t: usize,
+    nt: usize,
+) -> Range<usize> {
     let total = cum(n) as u128;
     let cut = |k: usize| -> usize {
         // The last share ends at n even when the last items cost nothing.
         if k == nt {
             return n;
         }
-        let goal = (total * k as u128 / nt as u128) as u64;
+        let (num, den) = frac(k);
+        let goal = (total * num / den) as u64;
         // The first k with cum(k) ≥ goal.
         let (mut lo, mut hi) = (0, n);
         while lo < hi {
@@ -125,7 +178,7 @@ pub fn weighted_share(n: usize, cum: impl Fn(usize) -> u64, t: usize, nt: usize)
 pub fn team_chunks(chunks: usize, f: impl Fn(usize) + Sync) {
     let team = Team::current();
     let pieces = team.pieces();
-    team.run(|piece| share(chunks, piece, pieces).for_each(&f));
+    team.run(|piece| piece_share(chunks, piece, pieces).for_each(&f));
 }
 
 /// `out[i] = f(i)` for every i, on the current [`Team`] in chunks of [`CHUNK`].
@@ -142,8 +195,8 @@ pub fn team_fill<T: Send>(out: &mut [T], f: impl Fn(usize) -> T + Sync) {
     });
 }
 
-/// Pieces of a sweep per team thread: enough that the last piece is a small part of a thread's
-/// share (the balance at the end of a sweep), few enough that a piece is long.
+/// Pieces of a sweep per team thread: few enough that a piece is long; the last ones are small
+/// parts of a thread's share ([`PIECE_SIZES`]: the balance at the end of a sweep).
 pub const PIECES_PER_THREAD: usize = 8;
 
 /// A fixed set of threads that compute the pieces 0..pieces of one closure together
@@ -389,6 +442,37 @@ mod tests {
             next = r.end;
         }
         assert_eq!(next, 50);
+    }
+
+    /// A sweep's pieces cover the items in order, each thread's stretch an equal part cut
+    /// largest piece first, and the weighted pieces split the cost the same way.
+    #[test]
+    fn pieces_shrink_towards_the_end_of_each_stretch() {
+        let stretch: u64 = PIECE_SIZES.iter().sum();
+        for (n, threads) in [(0, 1), (5, 2), (3300, 1), (6600, 2), (1000, 3)] {
+            let pieces = threads * PIECES_PER_THREAD;
+            let mut next = 0;
+            for p in 0..pieces {
+                let r = piece_share(n, p, pieces);
+                assert_eq!(r.start, next);
+                next = r.end;
+                if n as u64 % (threads as u64 * stretch) == 0 {
+                    let size =
+                        n as u64 / (threads as u64 * stretch) * PIECE_SIZES[p % PIECES_PER_THREAD];
+                    assert_eq!(r.len() as u64, size, "piece {p} of {n} items");
+                }
+            }
+            assert_eq!(next, n);
+            // Unit costs: the weighted pieces are the plain ones.
+            for p in 0..pieces {
+                assert_eq!(
+                    weighted_piece(n, |k| k as u64, p, pieces),
+                    piece_share(n, p, pieces)
+                );
+            }
+        }
+        // Not a whole number of stretches: equal pieces.
+        assert_eq!(piece_share(10, 1, 5), 2..4);
     }
 
     /// Every piece is computed once per sweep, many sweeps in a row, and after the workers have

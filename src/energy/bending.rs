@@ -18,7 +18,7 @@ use super::dihedral::{hinge_geometry, HingeLanes, Lanes3, LANES};
 use super::plasticity::PlasticLaw;
 use super::stretching::{spring_force, spring_force_along};
 use super::{EnergyTerm, Fault, TriangleBarrier};
-use crate::par::{det_sum, weighted_share, SharedMut, Team};
+use crate::par::{det_sum, weighted_piece, SharedMut, Team};
 use crate::sheet::Topology;
 use crate::Vec3;
 use rayon::prelude::*;
@@ -199,7 +199,7 @@ impl Bending {
             // Each piece is a contiguous stretch of blocks holding about its share of the
             // hinges (blocks are strips of rows: shorter towards the rim).
             team.run(|piece| {
-                let mine = weighted_share(class.len(), |k| prefix[k], piece, team.pieces());
+                let mine = weighted_piece(class.len(), |k| prefix[k], piece, team.pieces());
                 for block in &class[mine] {
                     // SAFETY: blocks of a class share no bead, each hinge is in one block, and
                     // the caller gives exclusive access to the hinge state.

@@ -5,7 +5,7 @@
 
 use super::{EnergyTerm, Fault};
 use crate::neighbor::NeighborList;
-use crate::par::{det_sum, weighted_share, SharedMut, Team};
+use crate::par::{det_sum, weighted_piece, SharedMut, Team};
 use crate::sheet::Topology;
 use crate::Vec3;
 use rayon::prelude::*;
@@ -142,7 +142,7 @@ impl Wca {
         let nl = &self.nlist;
         let team = Team::current();
         team.run(|piece| {
-            let beads = weighted_share(
+            let beads = weighted_piece(
                 n,
                 |k| (nl.offset(k) + BEAD_COST_IN_PAIRS * k) as u64,
                 piece,
