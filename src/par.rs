@@ -456,7 +456,7 @@ mod tests {
                 let r = piece_share(n, p, pieces);
                 assert_eq!(r.start, next);
                 next = r.end;
-                if n as u64 % (threads as u64 * stretch) == 0 {
+                if (n as u64).is_multiple_of(threads as u64 * stretch) {
                     let size =
                         n as u64 / (threads as u64 * stretch) * PIECE_SIZES[p % PIECES_PER_THREAD];
                     assert_eq!(r.len() as u64, size, "piece {p} of {n} items");
