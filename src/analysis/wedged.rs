@@ -287,6 +287,21 @@ fn sphere_prism_volume_with(
     vol.clamp(0.0, 4.0 / 3.0 * std::f64::consts::PI * r * r2)
 }
 
+/// A triangle as the search for its beads sees it.
+#[derive(Clone, Copy)]
+struct Near {
+    /// Centroid.
+    g: Vec3,
+    /// Unit normal (zero for a degenerate triangle).
+    n: Vec3,
+    /// Largest distance of a vertex from the centroid.
+    ext: f64,
+    /// Squared centroid distance beyond which no ball meets the prism.
+    reach2: f64,
+    /// Index in the triangle list.
+    t: u32,
+}
+
 /// ΔV_wedged of the state `x` (see the module doc for the definition), with balls of radius
 /// `bead_radius` and prisms of half-thickness `half_thickness` (both h/2 in the paper).
 pub fn wedged_volume(
@@ -311,25 +326,35 @@ pub fn wedged_volume(
     let r = bead_radius;
     let h = half_thickness;
     let nt = triangles.len();
-    // Centroids and reach (centroid distance beyond which no ball can meet the prism).
-    let mut cen = Vec::with_capacity(nt);
-    let mut reach2 = Vec::with_capacity(nt);
-    let mut reach_max: f64 = 0.0;
-    let (mut lo, mut hi) = (Vec3::splat(f64::INFINITY), Vec3::splat(f64::NEG_INFINITY));
-    for t in triangles {
-        let p = [x[t[0] as usize], x[t[1] as usize], x[t[2] as usize]];
-        let g = (p[0] + p[1] + p[2]) / 3.0;
-        let ext2 = p
-            .iter()
-            .map(|&pk| pk.distance_squared(g))
-            .fold(0.0, f64::max);
-        let reach = r + (ext2 + h * h).sqrt();
-        reach_max = reach_max.max(reach);
-        reach2.push(reach * reach);
-        lo = lo.min(g);
-        hi = hi.max(g);
-        cen.push(g);
-    }
+    // Per triangle: centroid, unit normal (zero if degenerate), the largest vertex distance
+    // from the centroid, and the squared reach (centroid distance beyond which no ball can meet
+    // the prism).
+    let geometry: Vec<Near> = triangles
+        .par_iter()
+        .with_min_len(crate::par::CHUNK)
+        .enumerate()
+        .map(|(t, tri)| {
+            let p = [x[tri[0] as usize], x[tri[1] as usize], x[tri[2] as usize]];
+            let g = (p[0] + p[1] + p[2]) / 3.0;
+            let ext2 = p
+                .iter()
+                .map(|&pk| pk.distance_squared(g))
+                .fold(0.0, f64::max);
+            let reach = r + (ext2 + h * h).sqrt();
+            Near {
+                g,
+                n: (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero(),
+                ext: ext2.sqrt(),
+                reach2: reach * reach,
+                t: t as u32,
+            }
+        })
+        .collect();
+    let reach_max = geometry.iter().map(|q| q.reach2).fold(0.0, f64::max).sqrt();
+    let (lo, hi) = geometry.iter().fold(
+        (Vec3::splat(f64::INFINITY), Vec3::splat(f64::NEG_INFINITY)),
+        |(lo, hi), q| (lo.min(q.g), hi.max(q.g)),
+    );
     // Dense grid over the centroids' bounding box, coarsened to ≤ ~8 cells per triangle.
     let span = (hi - lo).max(Vec3::ZERO);
     let cap = (8 * nt + 4096) as f64;
@@ -357,10 +382,11 @@ pub fn wedged_volume(
     let flat_id = |c: [i64; 3]| ((c[2] * ny + c[1]) * nx + c[0]) as usize;
     let ncell = (nx * ny * nz) as usize;
     let mut start = vec![0u32; ncell + 1];
-    let tcell: Vec<usize> = cen
-        .iter()
-        .map(|&g| {
-            let c = coord(g);
+    let tcell: Vec<usize> = geometry
+        .par_iter()
+        .with_min_len(crate::par::CHUNK)
+        .map(|q| {
+            let c = coord(q.g);
             flat_id([
                 c[0].clamp(0, nx - 1),
                 c[1].clamp(0, ny - 1),
@@ -374,12 +400,24 @@ pub fn wedged_volume(
     for i in 0..ncell {
         start[i + 1] += start[i];
     }
+    // The triangles' data in cell order (a cell's candidates are contiguous in memory).
     let mut fill = start.clone();
     let mut items = vec![0u32; nt];
     for (t, &c) in tcell.iter().enumerate() {
         items[fill[c] as usize] = t as u32;
         fill[c] += 1;
     }
+    drop((fill, tcell));
+    let sorted: Vec<Near> = items
+        .par_iter()
+        .with_min_len(crate::par::CHUNK)
+        .map(|&t| geometry[t as usize])
+        .collect();
+    drop((geometry, items));
+    // A ball that cannot reach the cylinder of radius `ext` around the centroid, ±h along the
+    // normal, which holds the prism, meets none of it: (radial excess)² + (axial excess)² ≥ r²,
+    // with a margin far above rounding so that every pair skipped has a volume of exactly 0.
+    let far2 = r * r * (1.0 + 1e-9);
 
     let per_bead = |i: usize| -> (f64, u32) {
         let c = x[i];
@@ -390,12 +428,19 @@ pub fn wedged_volume(
             for ky in (ci[1] - 1).max(0)..=(ci[1] + 1).min(ny - 1) {
                 for kx in (ci[0] - 1).max(0)..=(ci[0] + 1).min(nx - 1) {
                     let id = flat_id([kx, ky, kz]);
-                    for &t in &items[start[id] as usize..start[id + 1] as usize] {
-                        let t = t as usize;
-                        if c.distance_squared(cen[t]) >= reach2[t] {
+                    for q in &sorted[start[id] as usize..start[id + 1] as usize] {
+                        let dc = c - q.g;
+                        let d2 = dc.length_squared();
+                        if d2 >= q.reach2 {
                             continue;
                         }
-                        let tri = triangles[t];
+                        let zc = dc.dot(q.n);
+                        let radial = ((d2 - zc * zc).max(0.0).sqrt() - q.ext).max(0.0);
+                        let axial = (zc.abs() - h).max(0.0);
+                        if q.n != Vec3::ZERO && radial * radial + axial * axial >= far2 {
+                            continue;
+                        }
+                        let tri = triangles[q.t as usize];
                         if tri.contains(&(i as u32)) {
                             continue;
                         }
