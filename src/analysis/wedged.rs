@@ -61,8 +61,11 @@
 //! L ≥ r + √(e_max² + h_t²) (e_max the largest centroid–vertex distance, h_t the half
 //! thickness), so every triangle whose prism can reach a ball lies in the 27 cells around the
 //! ball's centre; the grid is coarsened if it would have more than ~8 cells per triangle, which
-//! keeps memory O(N) for any spread. Each bead's sum runs over the cells in a fixed order and the
-//! triangles of a cell in index order; beads are evaluated in parallel and their sums added in
+//! keeps memory O(N) for any spread. A candidate is skipped when the ball cannot reach the
+//! cylinder of radius e (the triangle's own centroid–vertex distance) and half height h_t around
+//! the centroid along the normal, which holds the prism (on a flat lattice, the second ring of
+//! triangles round a bead): such pairs have a volume of exactly zero. Each bead's sum runs over
+//! the cells in a fixed order and the triangles of a cell in index order; beads are evaluated in parallel and their sums added in
 //! bead order, so the result is bit-identical for any thread count. Cost O(N) for a compact
 //! state (each ball meets O(1) triangles).
 
