@@ -11,7 +11,7 @@
 //! run resumed from a checkpoint rebuilds its list at a different step and still reproduces the
 //! uninterrupted run exactly.
 
-use crate::par::{chunk, share, team_chunks, team_fill, SharedMut, Team, CHUNK};
+use crate::par::{chunk, piece_share, team_chunks, team_fill, SharedMut, Team, CHUNK};
 use crate::sheet::Topology;
 use crate::Vec3;
 
@@ -144,7 +144,7 @@ fn sort_by_bucket(
         // SAFETY: piece p's row of the histograms is this call's only.
         let h = unsafe { coarse.slice(p * bins..(p + 1) * bins) };
         h.fill(0);
-        for &b in &bucket_of[share(n, p, pieces)] {
+        for &b in &bucket_of[piece_share(n, p, pieces)] {
             h[(b >> shift) as usize] += 1;
         }
     });
@@ -165,7 +165,7 @@ fn sort_by_bucket(
         // SAFETY: piece p's row is this call's only; the offsets of distinct (bin, piece) pairs
         // are disjoint stretches of `by_bin`, inside it.
         let next = unsafe { coarse.slice(p * bins..(p + 1) * bins) };
-        let beads = share(n, p, pieces);
+        let beads = piece_share(n, p, pieces);
         for (i, &b) in beads.clone().zip(&bucket_of[beads]) {
             let slot = &mut next[(b >> shift) as usize];
             unsafe { *by_bin.get(*slot as usize) = i as u32 };
@@ -185,7 +185,7 @@ fn sort_by_bucket(
         // SAFETY: piece p's cursors are this call's only.
         let cur = unsafe { cursors.get(p) };
         cur.resize(width, 0);
-        for bin in share(bins, p, pieces) {
+        for bin in piece_share(bins, p, pieces) {
             let lo = bin * width;
             let beads = &by_bin[bin_start[bin] as usize..bin_start[bin + 1] as usize];
             cur.fill(0);

@@ -89,18 +89,6 @@ impl<T> SharedMut<T> {
 /// through the serial work between steps (output, checkpoints) or work on rayon.
 pub const SPIN: Duration = Duration::from_micros(200);
 
-/// The share `t` of `nt` of the items `0..n`: contiguous, in order, as equal as integers allow.
-pub fn share(n: usize, t: usize, nt: usize) -> Range<usize> {
-    n * t / nt..n * (t + 1) / nt
-}
-
-/// The share `t` of `nt` of the items `0..n` whose costs have the prefix sums `cum(k)` (the cost
-/// of items `0..k`; `cum(0) = 0`, non-decreasing): contiguous, each share holding about 1/nt of
-/// the total cost.
-pub fn weighted_share(n: usize, cum: impl Fn(usize) -> u64, t: usize, nt: usize) -> Range<usize> {
-    weighted_between(n, cum, |k| (k as u128, nt as u128), t, nt)
-}
-
 /// Relative sizes of the pieces of one thread's stretch of a [`Team`] sweep, in the order the
 /// thread computes them: the largest first, the smallest last, where the sweep ends and where
 /// another thread takes pieces from. The end of a sweep is then balanced to 1/33 of a stretch
@@ -132,31 +120,22 @@ pub fn piece_share(n: usize, piece: usize, pieces: usize) -> Range<usize> {
     at(piece)..at(piece + 1)
 }
 
-/// [`piece_share`] of items with the cost prefix sums `cum` (as in [`weighted_share`]).
+/// [`piece_share`] of items `0..n` whose costs have the prefix sums `cum(k)` (the cost of items
+/// `0..k`; `cum(0) = 0`, non-decreasing): contiguous, holding about the piece's fraction of the
+/// total cost.
 pub fn weighted_piece(
     n: usize,
     cum: impl Fn(usize) -> u64,
     piece: usize,
     pieces: usize,
 ) -> Range<usize> {
-    weighted_between(n, cum, |k| piece_cut(k, pieces), piece, pieces)
-}
-
-/// The items between the cost fractions `frac(t)` and `frac(t + 1)` (num, den; `frac(nt)` = 1).
-fn weighted_between(
-    n: usize,
-    cum: impl Fn(usize) -> u64,
-    frac: impl Fn(usize) -> (u128, u128),
-    t: usize,
-    nt: usize,
-) -> Range<usize> {
     let total = cum(n) as u128;
     let cut = |k: usize| -> usize {
         // The last share ends at n even when the last items cost nothing.
-        if k == nt {
+        if k == pieces {
             return n;
         }
-        let (num, den) = frac(k);
+        let (num, den) = piece_cut(k, pieces);
         let goal = (total * num / den) as u64;
         // The first k with cum(k) ≥ goal.
         let (mut lo, mut hi) = (0, n);
@@ -170,7 +149,7 @@ fn weighted_between(
         }
         lo
     };
-    cut(t)..cut(t + 1)
+    cut(piece)..cut(piece + 1)
 }
 
 /// Runs `f(c)` for every chunk `c` of `0..chunks` on the current [`Team`], each piece of the
@@ -425,7 +404,7 @@ mod tests {
         for (n, nt) in [(0, 1), (1, 2), (7, 2), (100, 3), (5, 8)] {
             let mut next = 0;
             for t in 0..nt {
-                let r = share(n, t, nt);
+                let r = piece_share(n, t, nt);
                 assert_eq!(r.start, next);
                 next = r.end;
             }
@@ -433,11 +412,11 @@ mod tests {
         }
         // Costs 1, 1, 1, 10, 1, 1: two shares split where the cost is halved.
         let cum = [0, 1, 2, 3, 13, 14, 15];
-        assert_eq!(weighted_share(6, |k| cum[k], 0, 2), 0..4);
-        assert_eq!(weighted_share(6, |k| cum[k], 1, 2), 4..6);
+        assert_eq!(weighted_piece(6, |k| cum[k], 0, 2), 0..4);
+        assert_eq!(weighted_piece(6, |k| cum[k], 1, 2), 4..6);
         let mut next = 0;
         for t in 0..4 {
-            let r = weighted_share(50, |k| (k * k) as u64, t, 4);
+            let r = weighted_piece(50, |k| (k * k) as u64, t, 4);
             assert_eq!(r.start, next);
             next = r.end;
         }
