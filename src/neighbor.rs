@@ -11,7 +11,7 @@
 //! run resumed from a checkpoint rebuilds its list at a different step and still reproduces the
 //! uninterrupted run exactly.
 
-use crate::par::{chunk, piece_share, team_chunks, team_fill, SharedMut, Team, CHUNK};
+use crate::par::{chunk, piece_share, team_chunks, team_fill, team_map, SharedMut, Team, CHUNK};
 use crate::sheet::Topology;
 use crate::Vec3;
 
@@ -454,14 +454,13 @@ impl NeighborList {
         // Lists in bead order: each bead's start (a prefix sum, chunk by chunk of beads), then
         // every chunk copies its lists in place.
         self.chunk_sums.resize(nchunks, 0);
-        let sums = SharedMut(self.chunk_sums.as_mut_ptr());
         let beads_of = |c: usize| {
             let r = chunk(c, n);
             r.start + 1..r.end + 1
         };
-        team_chunks(nchunks, |c| {
-            // SAFETY: chunk c's entries are this call's only.
-            unsafe { *sums.get(c) = starts.slice(beads_of(c)).iter().sum() };
+        // SAFETY: the starts are only read in this sweep.
+        team_map(&mut self.chunk_sums, |c| {
+            unsafe { starts.slice(beads_of(c)) }.iter().sum()
         });
         let mut acc = 0u32;
         for s in &mut self.chunk_sums {

@@ -174,6 +174,17 @@ pub fn team_fill<T: Send>(out: &mut [T], f: impl Fn(usize) -> T + Sync) {
     });
 }
 
+/// `out[k] = f(k)` for every k, each entry its own unit of the team's sweep: for entries that
+/// each stand for a chunk of work (per-chunk partials), which [`team_fill`]'s chunks of
+/// [`CHUNK`] entries would put on one thread.
+pub fn team_map<T: Send>(out: &mut [T], f: impl Fn(usize) -> T + Sync) {
+    let dst = SharedMut(out.as_mut_ptr());
+    team_chunks(out.len(), |k| {
+        // SAFETY: entry k is this call's only, inside `out`.
+        unsafe { *dst.get(k) = f(k) };
+    });
+}
+
 /// Pieces of a sweep per team thread: few enough that a piece is long; the last ones are small
 /// parts of a thread's share ([`PIECE_SIZES`]: the balance at the end of a sweep).
 pub const PIECES_PER_THREAD: usize = 8;
@@ -480,6 +491,28 @@ mod tests {
             });
             for h in &hits {
                 assert_eq!(h.load(Ordering::Relaxed), 2001);
+            }
+        });
+    }
+
+    /// `team_map` computes each entry once, a short array (fewer entries than a team_fill
+    /// chunk) and a long one alike.
+    #[test]
+    fn team_map_computes_each_entry_once() {
+        let pool = pool(2);
+        pool.install(|| {
+            for n in [0, 1, 61, 3 * CHUNK + 5] {
+                let calls = AtomicUsize::new(0);
+                let mut out = vec![usize::MAX; n];
+                team_map(&mut out, |k| {
+                    calls.fetch_add(1, Ordering::Relaxed);
+                    3 * k + 1
+                });
+                assert_eq!(calls.into_inner(), n);
+                assert!(
+                    out.iter().enumerate().all(|(k, &v)| v == 3 * k + 1),
+                    "{n} entries"
+                );
             }
         });
     }

@@ -65,9 +65,9 @@
 //! cylinder of radius e (the triangle's own centroid–vertex distance) and half height h_t around
 //! the centroid along the normal, which holds the prism (on a flat lattice, the second ring of
 //! triangles round a bead): such pairs have a volume of exactly zero. Each bead's sum runs over
-//! the cells in a fixed order and the triangles of a cell in index order; beads are evaluated in parallel and their sums added in
-//! bead order, so the result is bit-identical for any thread count. Cost O(N) for a compact
-//! state (each ball meets O(1) triangles).
+//! the cells in a fixed order and the triangles of a cell in index order; beads are evaluated in
+//! parallel and their sums added in bead order, so the result is bit-identical for any thread
+//! count. Cost O(N) for a compact state (each ball meets O(1) triangles).
 
 use crate::Vec3;
 use glam::DVec2;
@@ -437,11 +437,13 @@ pub fn wedged_volume(
                         if d2 >= q.reach2 {
                             continue;
                         }
-                        let zc = dc.dot(q.n);
-                        let radial = ((d2 - zc * zc).max(0.0).sqrt() - q.ext).max(0.0);
-                        let axial = (zc.abs() - h).max(0.0);
-                        if q.n != Vec3::ZERO && radial * radial + axial * axial >= far2 {
-                            continue;
+                        if q.n != Vec3::ZERO {
+                            let zc = dc.dot(q.n);
+                            let radial = ((d2 - zc * zc).max(0.0).sqrt() - q.ext).max(0.0);
+                            let axial = (zc.abs() - h).max(0.0);
+                            if radial * radial + axial * axial >= far2 {
+                                continue;
+                            }
                         }
                         let tri = triangles[q.t as usize];
                         if tri.contains(&(i as u32)) {

@@ -36,7 +36,7 @@
 
 use crate::config::Config;
 use crate::energy::Model;
-use crate::par::{chunk, team_chunks, SharedMut, CHUNK};
+use crate::par::{chunk, team_map, CHUNK};
 use crate::Vec3;
 
 /// The run's time t = t0 + (step − s0)·dt; (t0, s0) move to the current step whenever dt
@@ -152,12 +152,9 @@ pub fn stiffest_and_fastest(
     scratch: &mut Vec<[f64; 3]>,
 ) -> [f64; 3] {
     let n = x.len();
-    let chunks = n.div_ceil(CHUNK);
-    scratch.resize(chunks, [0.0; 3]);
-    // One entry per chunk of beads, the chunks spread over the team (a fill of the entries
-    // themselves would be a single chunk, one thread's work).
-    let parts = SharedMut(scratch.as_mut_ptr());
-    team_chunks(chunks, |c| {
+    scratch.resize(n.div_ceil(CHUNK), [0.0; 3]);
+    // One entry per chunk of beads, the chunks spread over the team.
+    team_map(scratch, |c| {
         let mut m = [0.0f64; 3];
         for i in chunk(c, n) {
             let ci = model.wca.bead_curvature(x, i) + model.wall.bead_curvature(x[i].length());
@@ -167,8 +164,7 @@ pub fn stiffest_and_fastest(
                 m[2].max(f[i].length_squared()),
             ];
         }
-        // SAFETY: entry c is this call's only, inside `scratch`.
-        unsafe { *parts.get(c) = m };
+        m
     });
     scratch.iter().fold([0.0; 3], |a, b| {
         [a[0].max(b[0]), a[1].max(b[1]), a[2].max(b[2])]
