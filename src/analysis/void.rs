@@ -214,13 +214,14 @@ pub fn void_cross_section(
     let rb = opts.bead_radius;
     let whole = Span { lo: -m, hi: m };
     for p in x {
-        ball_rows(*p, 0.0, rb, v, [whole, whole], |dj, ilo, ihi| {
+        ball_rows(*p, 0.0, rb, v, [whole, whole], &mut |dj, ilo, ihi| {
             let row = (dj + m) as usize * n;
             for cell in &mut cells[row + (ilo + m) as usize..=row + (ihi + m) as usize] {
                 if *cell != CELL_OUTSIDE {
                     *cell = CELL_BEAD;
                 }
             }
+            false
         });
     }
     Ok(CrossSection {
@@ -351,42 +352,69 @@ fn offset_range(c: f64, s: f64, v: f64, span: Span) -> (i64, i64) {
     (lo.clamp(span.lo, span.hi), hi.clamp(span.lo, span.hi))
 }
 
-/// The cells of the plane z = `z` strictly inside the ball of radius `rb` at `p`, row by row:
-/// for every row offset j in `spans[1]`, `row(j, ilo, ihi)` with the cells ilo..=ihi (offsets in
-/// `spans[0]`) whose centres (i·v, j·v, z) satisfy |c − p|² < rb². The ball meets a row in an
-/// interval, so only its ends are tested one by one; the bead marking of the void and of its
-/// cross-section both use this, with the same comparison.
-fn ball_rows(
-    p: Vec3,
-    z: f64,
-    rb: f64,
-    v: f64,
-    spans: [Span; 2],
-    mut row: impl FnMut(i64, i64, i64),
-) {
-    ball_rows_until(p, z, rb, v, spans, |j, ilo, ihi| {
-        row(j, ilo, ihi);
+/// Where the rows of a ball are painted (the bead marking, the corner balls): `paint(j, lo, hi)`
+/// with the cells lo..=hi of row j inside the ball, true to stop. `done(j, lo, hi)`, asked first
+/// for a range that holds every cell of the row inside the ball, may answer that painting would
+/// change nothing there: the row's exact ends are then not computed. In a sheet each voxel lies
+/// in several beads' balls and each corner ball mostly in its neighbours' and in the dilation of
+/// the reached voxels, so most rows are skipped for one short load.
+trait RowSink {
+    fn done(&self, _j: i64, _lo: i64, _hi: i64) -> bool {
         false
-    });
+    }
+    fn paint(&mut self, j: i64, lo: i64, hi: i64) -> bool;
 }
 
-/// As [`ball_rows`], stopping at the first row for which `row` returns true; returns whether
-/// one did.
-fn ball_rows_until(
-    p: Vec3,
-    z: f64,
-    rb: f64,
-    v: f64,
-    spans: [Span; 2],
-    mut row: impl FnMut(i64, i64, i64) -> bool,
-) -> bool {
+impl<F: FnMut(i64, i64, i64) -> bool> RowSink for F {
+    fn paint(&mut self, j: i64, lo: i64, hi: i64) -> bool {
+        self(j, lo, hi)
+    }
+}
+
+/// Rows of a byte grid (`row` bytes each; offsets (`x0`, `y0`) at index 0) whose cells a ball
+/// sets to 0 — blocked by a bead in the marking, at distance 0 for a corner ball in the byte
+/// transform — and that need nothing where every cell already is at most `at_most` (0 in the
+/// marking, kmax in the transform, where only ≤ kmax is read afterwards).
+struct Zeroes<'a> {
+    buf: &'a mut [u8],
+    row: usize,
+    x0: i64,
+    y0: i64,
+    at_most: u8,
+}
+
+impl RowSink for Zeroes<'_> {
+    fn done(&self, j: i64, lo: i64, hi: i64) -> bool {
+        let start = (j - self.y0) as usize * self.row + (lo - self.x0) as usize;
+        all_at_most(self.buf, start, (hi - lo + 1) as usize, self.at_most)
+    }
+    fn paint(&mut self, j: i64, lo: i64, hi: i64) -> bool {
+        let start = (j - self.y0) as usize * self.row + (lo - self.x0) as usize;
+        clear_run(self.buf, start, (hi - lo + 1) as usize);
+        false
+    }
+}
+
+/// The cells of the plane z = `z` strictly inside the ball of radius `rb` at `p`, row by row:
+/// for every row offset j in `spans[1]`, `sink.paint(j, ilo, ihi)` with the cells ilo..=ihi
+/// (offsets in `spans[0]`) whose centres (i·v, j·v, z) satisfy |c − p|² < rb², unless
+/// `sink.done` for the plane's widest range. The ball meets a row in an interval, so only its
+/// ends are tested one by one; the bead marking of the void and of its cross-section and the
+/// corners' exposure test all use this, with the same comparison. Returns whether `paint`
+/// stopped it.
+fn ball_rows(p: Vec3, z: f64, rb: f64, v: f64, spans: [Span; 2], sink: &mut impl RowSink) -> bool {
     let dz = z - p.z;
     let rem_z = rb * rb - dz * dz;
     if rem_z <= 0.0 {
         return false;
     }
     let (jlo, jhi) = offset_range(p.y, rem_z.sqrt(), v, spans[1]);
+    // Every row's range below lies in this one (the same rounding of a larger half-width).
+    let (plo, phi) = offset_range(p.x, rem_z.sqrt(), v, spans[0]);
     for j in jlo..=jhi {
+        if sink.done(j, plo, phi) {
+            continue;
+        }
         let dy = j as f64 * v - p.y;
         let rem = rem_z - dy * dy;
         if rem <= 0.0 {
@@ -403,7 +431,7 @@ fn ball_rows_until(
         while ihi >= ilo && !inside(ihi) {
             ihi -= 1;
         }
-        if ilo <= ihi && row(j, ilo, ihi) {
+        if ilo <= ihi && sink.paint(j, ilo, ihi) {
             return true;
         }
     }
@@ -423,7 +451,7 @@ fn corner_rows(
     r: f64,
     v: f64,
     spans: [Span; 2],
-    mut row: impl FnMut(i64, i64, i64),
+    sink: &mut impl RowSink,
 ) {
     let inv = 1.0 / v;
     let dz = k as f64 * v - p[axes[2]];
@@ -436,7 +464,16 @@ fn corner_rows(
     let wz = rem_z.sqrt() * inv;
     let jlo = (fast_floor(py * inv - wz) - 1).max(spans[1].lo);
     let jhi = (fast_ceil(py * inv + wz) + 1).min(spans[1].hi);
+    // Every row's cells lie in the plane's widest range (the same rounding of a larger width).
+    let plo = fast_ceil(px * inv - wz).max(spans[0].lo);
+    let phi = fast_floor(px * inv + wz).min(spans[0].hi);
+    if plo > phi {
+        return;
+    }
     for j in jlo..=jhi {
+        if sink.done(j, plo, phi) {
+            continue;
+        }
         let dy = j as f64 * v - py;
         let rem = r * r - (dy * dy + dz2);
         if rem <= 0.0 {
@@ -446,7 +483,7 @@ fn corner_rows(
         let ilo = fast_ceil(px * inv - w).max(spans[0].lo);
         let ihi = fast_floor(px * inv + w).min(spans[0].hi);
         if ilo <= ihi {
-            row(j, ilo, ihi);
+            sink.paint(j, ilo, ihi);
         }
     }
 }
@@ -628,11 +665,15 @@ fn compute(
                 row[b + 1..].fill(BLOCKED);
             }
             let zk = dk as f64 * v;
+            let mut blocked = Zeroes {
+                buf: slab,
+                row: nx,
+                x0: bxs.lo,
+                y0: bys.lo,
+                at_most: BLOCKED,
+            };
             for &b in bins.get(dk) {
-                ball_rows(near[b as usize], zk, rb, v, [bxs, bys], |j, ilo, ihi| {
-                    let jr = (j - bys.lo) as usize * nx;
-                    clear_run(slab, jr + (ilo - bxs.lo) as usize, (ihi - ilo + 1) as usize);
-                });
+                ball_rows(near[b as usize], zk, rb, v, [bxs, bys], &mut blocked);
             }
         });
     drop(bins);
@@ -1484,7 +1525,7 @@ impl Geometry<'_> {
         axes: [usize; 3],
         k: i64,
         spans: [Span; 2],
-        mut run: impl FnMut(usize, usize, usize),
+        sink: &mut impl RowSink,
     ) {
         for &c in bins.get(k) {
             corner_rows(
@@ -1494,13 +1535,7 @@ impl Geometry<'_> {
                 self.probe_radius,
                 self.voxel,
                 spans,
-                |j, lo, hi| {
-                    run(
-                        (j - spans[1].lo) as usize,
-                        (lo - spans[0].lo) as usize,
-                        (hi - spans[0].lo) as usize,
-                    )
-                },
+                sink,
             );
         }
     }
@@ -1706,13 +1741,13 @@ fn corner_centres(
             }
             let (klo, khi) = offset_range(p.z, r_exp, v, boxed[2]);
             (klo..=khi).any(|k| {
-                ball_rows_until(
+                ball_rows(
                     *p,
                     k as f64 * v,
                     r_exp,
                     v,
                     [boxed[0], boxed[1]],
-                    |j, lo, hi| {
+                    &mut |j, lo, hi| {
                         let row =
                             ((k - boxed[2].lo) as usize * ny + (j - boxed[1].lo) as usize) * nx;
                         contains_byte(
@@ -2125,9 +2160,14 @@ fn window_count(
                     min_add(out, &g[k2 * nxy + (cj0 + jc) * nx + ci0 + a..], c);
                 }
             }
-            geo.corner_runs(&corner_bins, [0, 1, 2], dk, [cxs, cys], |r, a, b| {
-                clear_run(&mut acc, r * cw + a, b - a + 1)
-            });
+            let mut painted = Zeroes {
+                buf: &mut acc,
+                row: cw,
+                x0: cxs.lo,
+                y0: cys.lo,
+                at_most: kmax,
+            };
+            geo.corner_runs(&corner_bins, [0, 1, 2], dk, [cxs, cys], &mut painted);
             let mut count = 0u64;
             for (jc, dj) in (cys.lo..=cys.hi).enumerate() {
                 let hw = half_height(dk * dk + dj * dj, geo.wall2);
@@ -2219,6 +2259,28 @@ fn clear_run(buf: &mut [u8], start: usize, len: usize) {
         }
     }
     buf[start..start + len].fill(0);
+}
+
+/// Whether every byte of `buf[start..start + len]` is at most `t`: one 16-byte load where the
+/// run is no longer and `buf` has 16 bytes from `start` (a row of a bead or corner ball), the
+/// high bit of ((d & 0x7f) + 127 − t) | d being set exactly when d > t (t < 128, see
+/// [`count_at_most`]).
+fn all_at_most(buf: &[u8], start: usize, len: usize, t: u8) -> bool {
+    if (1..=16).contains(&len) && t < 128 {
+        if let Some(w) = buf.get(start..start + 16) {
+            let w = u128::from_le_bytes(w.try_into().expect("16 bytes"));
+            let low = u128::from_le_bytes([0x7f; 16]);
+            let high = u128::from_le_bytes([0x80; 16]);
+            let lift = u128::from_le_bytes([127 - t; 16]);
+            let mask = if len == 16 {
+                !0
+            } else {
+                (1u128 << (8 * len)) - 1
+            };
+            return (((w & low) + lift) | w) & high & mask == 0;
+        }
+    }
+    buf[start..start + len].iter().all(|&d| d <= t)
 }
 
 /// Whether `cells` holds the byte `b`: eight bytes at a time (the word w ^ b·0x01…01 has a zero
@@ -2356,8 +2418,10 @@ fn edt_count<T: Cell>(g: &mut [T], geo: &Geometry, want_slice: bool) -> (u64, Op
         .map(|dj| {
             // The corner balls in this xz plane (z rows, x fastest, over C).
             let mut painted = vec![false; czl * cw];
-            geo.corner_runs(&corner_bins, [0, 2, 1], dj, [cxs, czs], |r, a, b| {
-                painted[r * cw + a..=r * cw + b].fill(true)
+            geo.corner_runs(&corner_bins, [0, 2, 1], dj, [cxs, czs], &mut |k, lo, hi| {
+                let (r, a, b) = (k - czs.lo, lo - cxs.lo, hi - cxs.lo);
+                painted[r as usize * cw + a as usize..=r as usize * cw + b as usize].fill(true);
+                false
             });
             let jb = (dj - bys.lo) as usize;
             let mut plane = vec![0u32; nz * cw];
@@ -2777,6 +2841,21 @@ mod tests {
                     let mut want = cells.clone();
                     want[start..start + n].fill(0);
                     assert_eq!(buf, want);
+                }
+                // Runs of small values (mostly at most t) with a larger byte here and there.
+                let low: Vec<u8> = cells
+                    .iter()
+                    .map(|&c| if c < 200 { c % 24 } else { c })
+                    .collect();
+                for n in 1..=(len - start).min(20) {
+                    for t in [0u8, 21, 22, 127, 128, 255] {
+                        let plain = low[start..start + n].iter().all(|&d| d <= t);
+                        assert_eq!(
+                            all_at_most(&low, start, n, t),
+                            plain,
+                            "{low:?} {start} {n} {t}"
+                        );
+                    }
                 }
             }
         }
