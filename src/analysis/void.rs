@@ -1760,34 +1760,50 @@ fn corner_centres(
             })
         })
         .collect();
-    (0..near.len())
+    // The neighbour lists live in buffers kept per rayon job: a bead's own vectors, grown push
+    // by push, made the two threads contend for the allocator's lock.
+    #[derive(Default)]
+    struct Scratch {
+        nb: Vec<(u32, Vec3)>,
+        close: Vec<Vec3>,
+        later: Vec<Vec3>,
+        out: Vec<Vec3>,
+    }
+    let found: Vec<Vec<Vec3>> = (0..near.len())
         .into_par_iter()
         .filter(|&i| exposed[i])
-        .flat_map_iter(|i| {
+        .fold(Scratch::default, |mut s, i| {
             let pi = near[i];
             // All neighbours within r_nb (the blockers), those after i within 2·rb (the triples).
-            let mut nb: Vec<(u32, Vec3)> = Vec::new();
+            let Scratch {
+                nb,
+                close,
+                later,
+                out,
+            } = &mut s;
+            nb.clear();
             cells.find_within(pi, r_nb * r_nb, |id, p| {
                 nb.push((id, p));
                 false
             });
             // A bead within rb of a corner (which is at rb from bead i) lies within 2·rb of i.
-            let mut close: Vec<Vec3> = nb
-                .iter()
-                .filter(|&&(_, p)| p.distance_squared(pi) < pair2)
-                .map(|e| e.1)
-                .collect();
+            close.clear();
+            close.extend(
+                nb.iter()
+                    .filter(|&&(_, p)| p.distance_squared(pi) < pair2)
+                    .map(|e| e.1),
+            );
             // A pair (i, j) whose circle of points at rb from both lies wholly within rb of one
             // bead has no free corner: its beads j are dropped before the triples.
-            let later: Vec<Vec3> = nb
-                .iter()
-                .filter(|&&(id, p)| {
-                    id as usize > i && exposed[id as usize] && p.distance_squared(pi) < pair2
-                })
-                .map(|e| e.1)
-                .filter(|&pj| !ring_covered(&mut close, pi, pj))
-                .collect();
-            let mut out = Vec::new();
+            later.clear();
+            later.extend(
+                nb.iter()
+                    .filter(|&&(id, p)| {
+                        id as usize > i && exposed[id as usize] && p.distance_squared(pi) < pair2
+                    })
+                    .map(|e| e.1)
+                    .filter(|&pj| !ring_covered(close, pi, pj)),
+            );
             for (a, &pj) in later.iter().enumerate() {
                 for &pk in &later[a + 1..] {
                     if pj.distance_squared(pk) >= pair2 {
@@ -1809,15 +1825,17 @@ fn corner_centres(
                     }
                     let up = n * (h2 / n2).sqrt();
                     for c in [o + up, o - up] {
-                        if c.length() <= r_probe && !blocked(&mut close, c) && joined(c, &nb) {
+                        if c.length() <= r_probe && !blocked(close, c) && joined(c, nb) {
                             out.push(c);
                         }
                     }
                 }
             }
-            out
+            s
         })
-        .collect()
+        .map(|s| s.out)
+        .collect();
+    found.concat()
 }
 
 /// Whether an element of `list` satisfies `pred`; the first that does is swapped to the front.
