@@ -1695,7 +1695,10 @@ fn corner_centres(
                 return false;
             }
             let u = Vec3::new(d[0] as f64, d[1] as f64, d[2] as f64) * v;
-            !nb.iter().any(|&(_, p)| segment_near(u, c - u, p, tight))
+            // Only a bead within rb + |c − u| of c can come within rb of the segment.
+            let reach2 = (rb + (c - u).length()).powi(2);
+            !nb.iter()
+                .any(|&(_, p)| p.distance_squared(c) < reach2 && segment_near(u, c - u, p, tight))
         })
     };
     // A bead of a reached corner has a reached voxel centre within rb + join_len of it (the
@@ -1721,42 +1724,44 @@ fn corner_centres(
             flags
         })
         .collect();
-    let near_reached = |p: Vec3| -> bool {
-        let range = |a: usize| {
-            let (lo, hi) = offset_range(p[a], r_exp, v, boxed[a]);
-            let b = |d: i64| (d - boxed[a].lo) as usize / EXPOSE_BLOCK;
-            b(lo)..=b(hi)
-        };
-        range(2).any(|bk| {
-            range(1).any(|bj| {
-                range(0).any(|bi| block_reached[(bk * nb_blocks[1] + bj) * nb_blocks[0] + bi])
-            })
-        })
+    // A bead is exposed if a reached voxel centre lies within r_exp of it: its ball's rows are
+    // scanned only inside the blocks holding a reached one (a bead at the edge of a dense
+    // ball meets a few; a buried one none, and needs no scan at all).
+    let block_span = |a: usize, b: usize| Span {
+        lo: boxed[a].lo + (b * EXPOSE_BLOCK) as i64,
+        hi: (boxed[a].lo + ((b + 1) * EXPOSE_BLOCK) as i64 - 1).min(boxed[a].hi),
     };
     let exposed: Vec<bool> = near
         .par_iter()
         .map(|p| {
-            if !near_reached(*p) {
-                return false;
-            }
-            let (klo, khi) = offset_range(p.z, r_exp, v, boxed[2]);
-            (klo..=khi).any(|k| {
-                ball_rows(
-                    *p,
-                    k as f64 * v,
-                    r_exp,
-                    v,
-                    [boxed[0], boxed[1]],
-                    &mut |j, lo, hi| {
-                        let row =
-                            ((k - boxed[2].lo) as usize * ny + (j - boxed[1].lo) as usize) * nx;
-                        contains_byte(
-                            &state[row + (lo - boxed[0].lo) as usize
-                                ..=row + (hi - boxed[0].lo) as usize],
-                            REACHED,
-                        )
-                    },
-                )
+            let range = |a: usize| {
+                let (lo, hi) = offset_range(p[a], r_exp, v, boxed[a]);
+                let b = |d: i64| (d - boxed[a].lo) as usize / EXPOSE_BLOCK;
+                b(lo)..=b(hi)
+            };
+            range(2).any(|bk| {
+                range(1).any(|bj| {
+                    range(0).any(|bi| {
+                        if !block_reached[(bk * nb_blocks[1] + bj) * nb_blocks[0] + bi] {
+                            return false;
+                        }
+                        let (zs, ys, xs) =
+                            (block_span(2, bk), block_span(1, bj), block_span(0, bi));
+                        let (klo, khi) = offset_range(p.z, r_exp, v, zs);
+                        (klo..=khi).any(|k| {
+                            ball_rows(*p, k as f64 * v, r_exp, v, [xs, ys], &mut |j, lo, hi| {
+                                let row = ((k - boxed[2].lo) as usize * ny
+                                    + (j - boxed[1].lo) as usize)
+                                    * nx;
+                                contains_byte(
+                                    &state[row + (lo - boxed[0].lo) as usize
+                                        ..=row + (hi - boxed[0].lo) as usize],
+                                    REACHED,
+                                )
+                            })
+                        })
+                    })
+                })
             })
         })
         .collect();
