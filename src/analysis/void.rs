@@ -267,8 +267,6 @@ impl Cell for u32 {
 const BLOCKED: u8 = 0;
 const FREE: u8 = 1;
 const REACHED: u8 = 2;
-/// A free voxel of the seed shell whose way out to the wall a bead cuts (during seeding only).
-const NOSEED: u8 = 3;
 
 fn check_pos(name: &'static str, value: f64) -> Result<(), VoidError> {
     if value.is_finite() && value > 0.0 {
@@ -686,64 +684,31 @@ fn compute(
         r_probe,
     };
     let false_seeds = false_seeds(x, &touches, rb, v, region.boxed, &shell, &state);
-    for &i in &false_seeds {
-        state[i] = NOSEED;
-    }
     let t_mark = clock.elapsed().as_secs_f64();
 
     // --- Step 3: flood fill, seeded with the outer shell and the free voxels outside I. ---
     let [ixs, iys, izs] = inner;
-    // Per slab: seeds marked, free voxels.
-    let seeded: Vec<(u64, u64)> = state
-        .par_chunks_mut(nxy)
-        .enumerate()
-        .map(|(kb, slab)| {
-            let dk = bzs.lo + kb as i64;
-            let (mut count, mut free) = (0u64, 0u64);
-            for (jb, row) in slab.chunks_mut(nx).enumerate() {
-                let dj = bys.lo + jb as i64;
-                let q = dk * dk + dj * dj;
-                // Voxels of the row that are not seeds (when free): inside I and inside the
-                // shell's inner sphere.
-                let (keep_lo, keep_hi) = if iys.contains(dj) && izs.contains(dk) {
-                    let hs = half_height(q, seed2);
-                    ((-hs).max(ixs.lo), hs.min(ixs.hi))
-                } else {
-                    (1, 0)
-                };
-                free += count_odd(row);
-                // The seeds: free voxels of [lo, hi] (offsets), the row outside the kept range,
-                // but for the false seeds (NOSEED, free again after this pass).
-                let mut seed_segment = |lo: i64, hi: i64| {
-                    let cells = &mut row[(lo - bxs.lo) as usize..=(hi - bxs.lo) as usize];
-                    let free = cells.iter().filter(|&&s| s == FREE).count();
-                    if free > 0 {
-                        count += free as u64;
-                        for s in cells {
-                            *s = if *s == FREE { REACHED } else { *s };
-                        }
-                    }
-                };
-                if keep_lo > keep_hi {
-                    seed_segment(bxs.lo, bxs.hi);
-                } else {
-                    if keep_lo > bxs.lo {
-                        seed_segment(bxs.lo, keep_lo - 1);
-                    }
-                    if keep_hi < bxs.hi {
-                        seed_segment(keep_hi + 1, bxs.hi);
-                    }
-                }
-            }
-            (count, free)
-        })
-        .collect();
-    for &i in &false_seeds {
-        state[i] = FREE;
-    }
-    let free_in_box: u64 = seeded.iter().map(|s| s.1).sum();
-    let mut reached_in_box: u64 = seeded.iter().map(|s| s.0).sum();
-    reached_in_box += run_fill(&mut state, nx, ny, &cut);
+    // Per row, the voxels that are not seeds (when free): inside I and inside the shell's inner
+    // sphere, as x indices of the box (empty: a > b).
+    let keep = |row: usize| -> (usize, usize) {
+        let (dj, dk) = (bys.lo + (row % ny) as i64, bzs.lo + (row / ny) as i64);
+        if !(iys.contains(dj) && izs.contains(dk)) {
+            return (1, 0);
+        }
+        let hs = half_height(dk * dk + dj * dj, seed2);
+        let (lo, hi) = ((-hs).max(ixs.lo), hs.min(ixs.hi));
+        if lo > hi {
+            (1, 0)
+        } else {
+            ((lo - bxs.lo) as usize, (hi - bxs.lo) as usize)
+        }
+    };
+    let seeds = Seeds {
+        keep,
+        false_seeds: &false_seeds,
+    };
+    let (reached_in_box, free_in_box) = run_fill(&mut state, nx, ny, &cut, &seeds);
+    let mut reached_in_box = reached_in_box;
     let t_runs = clock.elapsed().as_secs_f64() - t_mark;
     let (necks, neck_voxels) = open_necks(&mut state, &region, x, &touches, rb, v, r_probe, &cut);
     reached_in_box += neck_voxels;
@@ -1299,23 +1264,6 @@ fn cut_edges(
     cut
 }
 
-/// The number of odd bytes of `cells`: of the states, [`FREE`] and [`NOSEED`] (the free voxels
-/// during seeding). Eight bytes at a time, one population count each.
-fn count_odd(cells: &[u8]) -> u64 {
-    const _: () = assert!(FREE & 1 == 1 && NOSEED & 1 == 1 && BLOCKED & 1 == 0 && REACHED & 1 == 0);
-    let words = cells.chunks_exact(8);
-    let tail = words.remainder().iter().filter(|&&s| s % 2 == 1).count() as u64;
-    words
-        .map(|w| {
-            u64::from(
-                (u64::from_le_bytes(w.try_into().expect("8 bytes")) & 0x0101_0101_0101_0101)
-                    .count_ones(),
-            )
-        })
-        .sum::<u64>()
-        + tail
-}
-
 /// The first index ≥ `i` of `row` that is not [`BLOCKED`] (zero), or `row.len()`: eight bytes
 /// at a time, since most of a row's blocked voxels come in long stretches (beyond the wall,
 /// inside the beads).
@@ -1334,19 +1282,27 @@ fn next_open(row: &[u8], mut i: usize) -> usize {
     i
 }
 
-/// Flood fill by runs: every FREE voxel 6-connected through FREE voxels to a REACHED one becomes
-/// REACHED, except across the edges of `cut` (sorted keys `3·index + axis`, see [`cut_edges`]);
-/// returns how many did. The grid is rows of `nx` voxels (x fastest), `ny` rows a slab.
+/// Flood fill by runs: every FREE voxel 6-connected through FREE voxels to one of the `seeds`
+/// becomes REACHED, except across the edges of `cut` (sorted keys `3·index + axis`, see
+/// [`cut_edges`]); returns how many did and how many FREE voxels there were. The grid is rows of
+/// `nx` voxels (x fastest), `ny` rows a slab, holding only BLOCKED and FREE.
 ///
 /// A voxel fill touches every voxel several times, branch by branch (≈ 3 ns a voxel, the largest
 /// phase of a loose sheet's void). Here the unit is the *run*, a maximal stretch of a row that is
 /// not BLOCKED: (1) the runs of every row, found with `memchr` (parallel over slabs); (2) the
 /// components of the graph whose edges join overlapping runs of the rows y ± 1 and z ± 1 in the
 /// same slab and the next (union–find, roots the smallest run index, serial over the runs, which
-/// are ~1 per 10³ voxels for a loose sheet); (3) the runs of components holding a REACHED voxel
-/// are filled (parallel). The reached set is the connected components' and so the same whatever
+/// are ~1 per 10³ voxels for a loose sheet); (3) the runs of components holding a seed are filled
+/// (parallel). The seeds are decided per run in (1) from the row's kept interval, not marked in
+/// the grid beforehand: that was a pass over every row of the box (0.04 s of a flat start). The reached set is the connected components' and so the same whatever
 /// the method and the thread count.
-fn run_fill(state: &mut [u8], nx: usize, ny: usize, cut: &[u64]) -> u64 {
+fn run_fill<K: Fn(usize) -> (usize, usize) + Sync>(
+    state: &mut [u8],
+    nx: usize,
+    ny: usize,
+    cut: &[u64],
+    seeds: &Seeds<K>,
+) -> (u64, u64) {
     let nxy = nx * ny;
     // The cut edges leaving the voxels [start, end) of the grid.
     let cut_in = |start: usize, end: usize| -> &[u64] {
@@ -1356,17 +1312,32 @@ fn run_fill(state: &mut [u8], nx: usize, ny: usize, cut: &[u64]) -> u64 {
     };
     // (1) Runs, half-open [lo, hi) within their row, split where a cut x edge joins two voxels;
     // per slab, the run count of each row.
-    type SlabRuns = (Vec<[u32; 2]>, Vec<bool>, Vec<u32>);
+    type SlabRuns = (Vec<[u32; 2]>, Vec<bool>, Vec<u32>, u64);
     let slabs: Vec<SlabRuns> = state
         .par_chunks(nxy)
         .enumerate()
         .map(|(k, slab)| {
             let (mut runs, mut seeded, mut per_row) =
                 (Vec::new(), Vec::new(), Vec::with_capacity(ny));
+            let mut free = 0u64;
             let mut slab_cut = cut_in(k * nxy, (k + 1) * nxy);
+            let mut slab_false = seeds.false_in(k * nxy, (k + 1) * nxy);
             let mut splits = Vec::new();
             for (jr, row) in slab.chunks(nx).enumerate() {
                 let base = k * nxy + jr * nx;
+                let (keep_lo, keep_hi) = (seeds.keep)(k * ny + jr);
+                let here = slab_false.partition_point(|&f| f < base + nx);
+                let row_false = &slab_false[..here];
+                slab_false = &slab_false[here..];
+                // Whether [lo, hi) holds a voxel that is not a false seed (all are free).
+                let seeds_in = |lo: usize, hi: usize| {
+                    lo < hi
+                        && row_false
+                            .iter()
+                            .filter(|&&f| base + lo <= f && f < base + hi)
+                            .count()
+                            < hi - lo
+                };
                 let here = slab_cut.partition_point(|&e| e < 3 * (base + nx) as u64);
                 splits.clear();
                 splits.extend(
@@ -1388,19 +1359,25 @@ fn run_fill(state: &mut [u8], nx: usize, ny: usize, cut: &[u64]) -> u64 {
                     if let Some(s) = next_split.next_if(|&s| s < end) {
                         end = s;
                     }
-                    seeded.push(memchr::memchr(REACHED, &row[i..end]).is_some());
+                    free += (end - i) as u64;
+                    seeded.push(if keep_lo > keep_hi {
+                        seeds_in(i, end)
+                    } else {
+                        seeds_in(i, end.min(keep_lo)) || seeds_in(i.max(keep_hi + 1), end)
+                    });
                     runs.push([i as u32, end as u32]);
                     i = end;
                 }
                 per_row.push((runs.len() - before) as u32);
             }
-            (runs, seeded, per_row)
+            (runs, seeded, per_row, free)
         })
         .collect();
+    let free: u64 = slabs.iter().map(|s| s.3).sum();
     let rows = slabs.len() * ny;
     let mut row_start = Vec::with_capacity(rows + 1);
     row_start.push(0usize);
-    for (_, _, per_row) in &slabs {
+    for (_, _, per_row, _) in &slabs {
         for &c in per_row {
             row_start.push(row_start.last().unwrap() + c as usize);
         }
@@ -1408,7 +1385,7 @@ fn run_fill(state: &mut [u8], nx: usize, ny: usize, cut: &[u64]) -> u64 {
     let total = *row_start.last().unwrap();
     let mut runs = Vec::with_capacity(total);
     let mut seeded = Vec::with_capacity(total);
-    for (r, s, _) in slabs {
+    for (r, s, _, _) in slabs {
         runs.extend(r);
         seeded.extend(s);
     }
@@ -1482,7 +1459,7 @@ fn run_fill(state: &mut [u8], nx: usize, ny: usize, cut: &[u64]) -> u64 {
 
     // (3) Fill the reached runs, slab by slab.
     let (runs, parent, root_seeded, row_start) = (&runs, &parent, &root_seeded, &row_start);
-    state
+    let reached = state
         .par_chunks_mut(nxy)
         .enumerate()
         .map(|(k, slab)| {
@@ -1492,15 +1469,32 @@ fn run_fill(state: &mut [u8], nx: usize, ny: usize, cut: &[u64]) -> u64 {
                 for i in row_start[row]..row_start[row + 1] {
                     if root_seeded[parent[i] as usize] {
                         let [lo, hi] = runs[i].map(|v| v as usize);
-                        let cells = &mut slab[jr * nx + lo..jr * nx + hi];
-                        count += cells.iter().filter(|&&c| c == FREE).count() as u64;
-                        cells.fill(REACHED);
+                        count += (hi - lo) as u64;
+                        slab[jr * nx + lo..jr * nx + hi].fill(REACHED);
                     }
                 }
             }
             count
         })
-        .sum()
+        .sum::<u64>();
+    (reached, free)
+}
+
+/// Where [`run_fill`] starts: per row of the grid (k·ny + j), the free voxels outside the x
+/// indices `keep(row)` = (a, b) (inclusive; the whole row when a > b), but the `false_seeds`
+/// (grid indices, ascending: the shell voxels whose way out to the wall a bead cuts).
+struct Seeds<'a, K> {
+    keep: K,
+    false_seeds: &'a [usize],
+}
+
+impl<K> Seeds<'_, K> {
+    /// The false seeds among the grid indices [start, end).
+    fn false_in(&self, start: usize, end: usize) -> &[usize] {
+        let lo = self.false_seeds.partition_point(|&f| f < start);
+        let hi = self.false_seeds.partition_point(|&f| f < end);
+        &self.false_seeds[lo..hi]
+    }
 }
 
 struct Geometry<'a> {
@@ -2582,8 +2576,8 @@ mod tests {
     }
 
     /// The run fill reaches exactly the voxels a breadth-first fill over 6-neighbours reaches,
-    /// on random grids from sparse to dense obstacles, with seeds anywhere (faces included) and
-    /// with none, some or many cut edges.
+    /// on random grids from sparse to dense obstacles, with seeded row ends and rows (false
+    /// seeds among them) and with none, some or many cut edges, and counts the free voxels.
     #[test]
     fn run_fill_matches_breadth_first_fill() {
         let mut rng = SplitMix(7);
@@ -2593,12 +2587,24 @@ mod tests {
             let mut grid: Vec<u8> = (0..nx * ny * nz)
                 .map(|_| if rng.next() < blocked { BLOCKED } else { FREE })
                 .collect();
-            for _ in 0..3 {
-                let i = (rng.next() * grid.len() as f64) as usize;
-                if grid[i] == FREE {
-                    grid[i] = REACHED;
-                }
-            }
+            // Seeds: per row the voxels outside a kept interval (mostly the whole row kept, a
+            // few rows with a short seeded end or two, or seeded whole), but some false seeds.
+            let keeps: Vec<(usize, usize)> = (0..ny * nz)
+                .map(|_| match (rng.next() * 40.0) as usize {
+                    0 => (1, 0),
+                    1 => (1 + (rng.next() * 3.0) as usize, nx - 1),
+                    2 => (0, nx - 2 - (rng.next() * 3.0) as usize),
+                    3 => (2, nx - 3),
+                    _ => (0, nx - 1),
+                })
+                .collect();
+            let in_seeds = |i: usize| {
+                let (a, b) = keeps[i / nx];
+                a > b || i % nx < a || i % nx > b
+            };
+            let false_seeds: Vec<usize> = (0..grid.len())
+                .filter(|&i| in_seeds(i) && grid[i] == FREE && rng.next() < 0.3)
+                .collect();
             // Cut edges between free voxels: none in the first cases, then up to a third.
             let stride = [1, nx, nx * ny];
             let ends = [nx, ny, nz];
@@ -2618,8 +2624,15 @@ mod tests {
             }
             let is_cut = |i: usize, a: usize| cut.binary_search(&(3 * i as u64 + a as u64)).is_ok();
             let mut reference = grid.clone();
-            let mut queue: Vec<usize> = (0..grid.len()).filter(|&i| grid[i] == REACHED).collect();
-            let mut added = 0u64;
+            let mut queue: Vec<usize> = (0..grid.len())
+                .filter(|&i| {
+                    grid[i] == FREE && in_seeds(i) && false_seeds.binary_search(&i).is_err()
+                })
+                .collect();
+            for &i in &queue {
+                reference[i] = REACHED;
+            }
+            let mut added = queue.len() as u64;
             while let Some(i) = queue.pop() {
                 let at = [i % nx, i / nx % ny, i / (nx * ny)];
                 for a in 0..3 {
@@ -2638,8 +2651,14 @@ mod tests {
                     }
                 }
             }
-            let count = run_fill(&mut grid, nx, ny, &cut);
+            let free = grid.iter().filter(|&&c| c == FREE).count() as u64;
+            let seeds = Seeds {
+                keep: |row: usize| keeps[row],
+                false_seeds: &false_seeds,
+            };
+            let (count, counted_free) = run_fill(&mut grid, nx, ny, &cut, &seeds);
             assert_eq!(count, added, "case {case}");
+            assert_eq!(counted_free, free, "case {case}");
             assert!(grid == reference, "case {case}");
             some_reached |= added > 0;
             some_left |= grid.contains(&FREE);
@@ -2851,8 +2870,6 @@ mod tests {
         for len in 0..40 {
             let cells: Vec<u8> = (0..len).map(|_| (rng.next() * 256.0) as u8).collect();
             let states: Vec<u8> = cells.iter().map(|c| c % 4).collect();
-            let odd = states.iter().filter(|&&s| s == FREE || s == NOSEED).count() as u64;
-            assert_eq!(count_odd(&states), odd);
             for i in 0..=len {
                 let plain = (i..len).find(|&k| states[k] != BLOCKED).unwrap_or(len);
                 assert_eq!(next_open(&states, i), plain);
