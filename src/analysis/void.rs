@@ -716,10 +716,14 @@ fn compute(
     let t_corners = clock.elapsed().as_secs_f64();
     let corners = if opts.corners {
         let mut c = corner_centres(&near, rb, v, r_probe, region.boxed, &state);
-        // Painted slab by slab, a corner ball writes rows scattered over a slab of the grid:
-        // in (y, x) order consecutive corners write neighbouring rows.
+        // Painted slab by slab: the corners of a slab are those of the few z layers around it,
+        // each layer a stretch of the array read in order (not one scattered load, a cache
+        // miss, per corner and slab), in (y, x) order so that consecutive corners write
+        // neighbouring rows of the slab.
+        let layer = |p: &Vec3| fast_floor(p.z / v);
         c.par_sort_unstable_by(|a, b| {
-            (a.y.total_cmp(&b.y))
+            (layer(a).cmp(&layer(b)))
+                .then(a.y.total_cmp(&b.y))
                 .then(a.x.total_cmp(&b.x))
                 .then(a.z.total_cmp(&b.z))
         });
