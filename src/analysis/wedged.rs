@@ -61,7 +61,10 @@
 //! L ≥ r + √(e_max² + h_t²) (e_max the largest centroid–vertex distance, h_t the half
 //! thickness), so every triangle whose prism can reach a ball lies in the 27 cells around the
 //! ball's centre; the grid is coarsened if it would have more than ~8 cells per triangle, which
-//! keeps memory O(N) for any spread. A candidate is skipped when the ball cannot reach the
+//! keeps memory O(N) for any spread. Triangles whose reach exceeds twice the median (bonds
+//! stretched across layers, as in the density benchmark's folded state, where they had made every
+//! ball try ~10³ triangles) are binned in a second grid of their own; a sheet's triangles all go
+//! to the first. A candidate is skipped when the ball cannot reach the
 //! cylinder of radius e (the triangle's own centroid–vertex distance) and half height h_t around
 //! the centroid along the normal, which holds the prism (on a flat lattice, the second ring of
 //! triangles round a bead): such pairs have a volume of exactly zero. Each bead's sum runs over
@@ -305,6 +308,121 @@ struct Near {
     t: u32,
 }
 
+/// Triangles binned by centroid in a dense grid of cells of edge ≥ their largest reach, so that
+/// every triangle whose prism can meet a ball lies in the 27 cells around the ball's centre; the
+/// grid is coarsened if it would have more than ~8 cells per triangle (memory O(N) for any
+/// spread). A cell's triangles are contiguous, in index order.
+struct TriangleGrid {
+    lo: Vec3,
+    cell: f64,
+    dims: [i64; 3],
+    start: Vec<u32>,
+    sorted: Vec<Near>,
+}
+
+impl TriangleGrid {
+    fn new(geometry: Vec<Near>) -> Self {
+        let nt = geometry.len();
+        let reach_max = geometry.iter().map(|q| q.reach2).fold(0.0, f64::max).sqrt();
+        let (lo, hi) = geometry.iter().fold(
+            (Vec3::splat(f64::INFINITY), Vec3::splat(f64::NEG_INFINITY)),
+            |(lo, hi), q| (lo.min(q.g), hi.max(q.g)),
+        );
+        if nt == 0 {
+            return TriangleGrid {
+                lo: Vec3::ZERO,
+                cell: 1.0,
+                dims: [1; 3],
+                start: vec![0, 0],
+                sorted: Vec::new(),
+            };
+        }
+        let span = (hi - lo).max(Vec3::ZERO);
+        let cap = (8 * nt + 4096) as f64;
+        let mut cell = reach_max * (1.0 + 1e-9);
+        let dims = |cell: f64| {
+            [
+                (span.x / cell).floor() + 1.0,
+                (span.y / cell).floor() + 1.0,
+                (span.z / cell).floor() + 1.0,
+            ]
+        };
+        loop {
+            let d = dims(cell);
+            if d[0] * d[1] * d[2] <= cap {
+                break;
+            }
+            cell *= 1.5;
+        }
+        let d = dims(cell);
+        let mut grid = TriangleGrid {
+            lo,
+            cell,
+            dims: [d[0] as i64, d[1] as i64, d[2] as i64],
+            start: Vec::new(),
+            sorted: Vec::new(),
+        };
+        let ncell = grid.dims.iter().product::<i64>() as usize;
+        let mut start = vec![0u32; ncell + 1];
+        let tcell: Vec<usize> = geometry
+            .par_iter()
+            .with_min_len(crate::par::CHUNK)
+            .map(|q| {
+                let c = grid.coord(q.g);
+                grid.flat_id(std::array::from_fn(|a| c[a].clamp(0, grid.dims[a] - 1)))
+            })
+            .collect();
+        for &c in &tcell {
+            start[c + 1] += 1;
+        }
+        for i in 0..ncell {
+            start[i + 1] += start[i];
+        }
+        // The triangles' data in cell order (a cell's candidates are contiguous in memory).
+        let mut fill = start.clone();
+        let mut items = vec![0u32; nt];
+        for (t, &c) in tcell.iter().enumerate() {
+            items[fill[c] as usize] = t as u32;
+            fill[c] += 1;
+        }
+        grid.sorted = items
+            .par_iter()
+            .with_min_len(crate::par::CHUNK)
+            .map(|&t| geometry[t as usize])
+            .collect();
+        grid.start = start;
+        grid
+    }
+
+    fn coord(&self, p: Vec3) -> [i64; 3] {
+        let u = (p - self.lo) / self.cell;
+        [u.x.floor() as i64, u.y.floor() as i64, u.z.floor() as i64]
+    }
+
+    fn flat_id(&self, c: [i64; 3]) -> usize {
+        ((c[2] * self.dims[1] + c[1]) * self.dims[0] + c[0]) as usize
+    }
+
+    /// Calls `f` on the triangles of the 27 cells around `c`, in a fixed order.
+    fn near(&self, c: Vec3, mut f: impl FnMut(&Near)) {
+        if self.sorted.is_empty() {
+            return;
+        }
+        let ci = self.coord(c);
+        let [nx, ny, nz] = self.dims;
+        for kz in (ci[2] - 1).max(0)..=(ci[2] + 1).min(nz - 1) {
+            for ky in (ci[1] - 1).max(0)..=(ci[1] + 1).min(ny - 1) {
+                for kx in (ci[0] - 1).max(0)..=(ci[0] + 1).min(nx - 1) {
+                    let id = self.flat_id([kx, ky, kz]);
+                    for q in &self.sorted[self.start[id] as usize..self.start[id + 1] as usize] {
+                        f(q);
+                    }
+                }
+            }
+        }
+    }
+}
+
 /// ΔV_wedged of the state `x` (see the module doc for the definition), with balls of radius
 /// `bead_radius` and prisms of half-thickness `half_thickness` (both h/2 in the paper).
 pub fn wedged_volume(
@@ -328,7 +446,6 @@ pub fn wedged_volume(
     }
     let r = bead_radius;
     let h = half_thickness;
-    let nt = triangles.len();
     // Per triangle: centroid, unit normal (zero if degenerate), the largest vertex distance
     // from the centroid, and the squared reach (centroid distance beyond which no ball can meet
     // the prism).
@@ -353,70 +470,19 @@ pub fn wedged_volume(
             }
         })
         .collect();
-    let reach_max = geometry.iter().map(|q| q.reach2).fold(0.0, f64::max).sqrt();
-    let (lo, hi) = geometry.iter().fold(
-        (Vec3::splat(f64::INFINITY), Vec3::splat(f64::NEG_INFINITY)),
-        |(lo, hi), q| (lo.min(q.g), hi.max(q.g)),
-    );
-    // Dense grid over the centroids' bounding box, coarsened to ≤ ~8 cells per triangle.
-    let span = (hi - lo).max(Vec3::ZERO);
-    let cap = (8 * nt + 4096) as f64;
-    let mut cell = reach_max * (1.0 + 1e-9);
-    let dims = |cell: f64| {
-        [
-            (span.x / cell).floor() + 1.0,
-            (span.y / cell).floor() + 1.0,
-            (span.z / cell).floor() + 1.0,
-        ]
+    // Triangles far larger than the typical one (bonds stretched across layers, as in a folded
+    // test state) would set the cell edge of one grid for all: they get a second grid of their
+    // own. A sheet's triangles are all alike and all go to the first, whose cells are then
+    // exactly those of a single grid.
+    let typical = {
+        let mut reach: Vec<f64> = geometry.iter().map(|q| q.reach2).collect();
+        let mid = reach.len() / 2;
+        *reach.select_nth_unstable_by(mid, f64::total_cmp).1
     };
-    loop {
-        let d = dims(cell);
-        if d[0] * d[1] * d[2] <= cap {
-            break;
-        }
-        cell *= 1.5;
-    }
-    let d = dims(cell);
-    let (nx, ny, nz) = (d[0] as i64, d[1] as i64, d[2] as i64);
-    let coord = |p: Vec3| -> [i64; 3] {
-        let u = (p - lo) / cell;
-        [u.x.floor() as i64, u.y.floor() as i64, u.z.floor() as i64]
-    };
-    let flat_id = |c: [i64; 3]| ((c[2] * ny + c[1]) * nx + c[0]) as usize;
-    let ncell = (nx * ny * nz) as usize;
-    let mut start = vec![0u32; ncell + 1];
-    let tcell: Vec<usize> = geometry
-        .par_iter()
-        .with_min_len(crate::par::CHUNK)
-        .map(|q| {
-            let c = coord(q.g);
-            flat_id([
-                c[0].clamp(0, nx - 1),
-                c[1].clamp(0, ny - 1),
-                c[2].clamp(0, nz - 1),
-            ])
-        })
-        .collect();
-    for &c in &tcell {
-        start[c + 1] += 1;
-    }
-    for i in 0..ncell {
-        start[i + 1] += start[i];
-    }
-    // The triangles' data in cell order (a cell's candidates are contiguous in memory).
-    let mut fill = start.clone();
-    let mut items = vec![0u32; nt];
-    for (t, &c) in tcell.iter().enumerate() {
-        items[fill[c] as usize] = t as u32;
-        fill[c] += 1;
-    }
-    drop((fill, tcell));
-    let sorted: Vec<Near> = items
-        .par_iter()
-        .with_min_len(crate::par::CHUNK)
-        .map(|&t| geometry[t as usize])
-        .collect();
-    drop((geometry, items));
+    let (small, large): (Vec<Near>, Vec<Near>) = geometry
+        .into_iter()
+        .partition(|q| q.reach2 <= 4.0 * typical);
+    let grids = [TriangleGrid::new(small), TriangleGrid::new(large)];
     // A ball that cannot reach the cylinder of radius `ext` around the centroid, ±h along the
     // normal, which holds the prism, meets none of it: (radial excess)² + (axial excess)² ≥ r²,
     // with a margin far above rounding so that every pair skipped has a volume of exactly 0.
@@ -424,40 +490,34 @@ pub fn wedged_volume(
 
     let per_bead = |i: usize| -> (f64, u32) {
         let c = x[i];
-        let ci = coord(c);
         let mut vol = 0.0;
         let mut pairs = 0u32;
-        for kz in (ci[2] - 1).max(0)..=(ci[2] + 1).min(nz - 1) {
-            for ky in (ci[1] - 1).max(0)..=(ci[1] + 1).min(ny - 1) {
-                for kx in (ci[0] - 1).max(0)..=(ci[0] + 1).min(nx - 1) {
-                    let id = flat_id([kx, ky, kz]);
-                    for q in &sorted[start[id] as usize..start[id + 1] as usize] {
-                        let dc = c - q.g;
-                        let d2 = dc.length_squared();
-                        if d2 >= q.reach2 {
-                            continue;
-                        }
-                        if q.n != Vec3::ZERO {
-                            let zc = dc.dot(q.n);
-                            let radial = ((d2 - zc * zc).max(0.0).sqrt() - q.ext).max(0.0);
-                            let axial = (zc.abs() - h).max(0.0);
-                            if radial * radial + axial * axial >= far2 {
-                                continue;
-                            }
-                        }
-                        let tri = triangles[q.t as usize];
-                        if tri.contains(&(i as u32)) {
-                            continue;
-                        }
-                        let p = [x[tri[0] as usize], x[tri[1] as usize], x[tri[2] as usize]];
-                        let v = sphere_prism_volume(c, r, p, h);
-                        if v > 0.0 {
-                            vol += v;
-                            pairs += 1;
-                        }
+        for grid in &grids {
+            grid.near(c, |q| {
+                let dc = c - q.g;
+                let d2 = dc.length_squared();
+                if d2 >= q.reach2 {
+                    return;
+                }
+                if q.n != Vec3::ZERO {
+                    let zc = dc.dot(q.n);
+                    let radial = ((d2 - zc * zc).max(0.0).sqrt() - q.ext).max(0.0);
+                    let axial = (zc.abs() - h).max(0.0);
+                    if radial * radial + axial * axial >= far2 {
+                        return;
                     }
                 }
-            }
+                let tri = triangles[q.t as usize];
+                if tri.contains(&(i as u32)) {
+                    return;
+                }
+                let p = [x[tri[0] as usize], x[tri[1] as usize], x[tri[2] as usize]];
+                let v = sphere_prism_volume(c, r, p, h);
+                if v > 0.0 {
+                    vol += v;
+                    pairs += 1;
+                }
+            });
         }
         (vol, pairs)
     };
@@ -725,31 +785,42 @@ mod tests {
         assert!(checked > 50);
     }
 
+    /// The grid search finds every overlapping pair a loop over all pairs finds, also with a
+    /// few triangles stretched across the stack (which go to the second grid).
     #[test]
     fn grid_matches_brute_force() {
         let (x, tris, _) = stacked(5.5, 0.08, 3);
-        let w = wedged_volume(&x, &tris, R, H);
-        let mut vol = 0.0;
-        let mut pairs = 0;
-        for (i, &c) in x.iter().enumerate() {
-            for t in &tris {
-                if t.contains(&(i as u32)) {
-                    continue;
-                }
-                let v = sphere_prism_volume(c, R, t.map(|k| x[k as usize]), H);
-                if v > 0.0 {
-                    vol += v;
-                    pairs += 1;
+        let n = x.len() as u32;
+        let mut stretched = tris.clone();
+        stretched.extend(
+            tris.iter()
+                .step_by(23)
+                .map(|t| [t[0], t[1], (t[2] + n / 2) % n]),
+        );
+        for tris in [tris, stretched] {
+            let w = wedged_volume(&x, &tris, R, H);
+            let mut vol = 0.0;
+            let mut pairs = 0;
+            for (i, &c) in x.iter().enumerate() {
+                for t in &tris {
+                    if t.contains(&(i as u32)) {
+                        continue;
+                    }
+                    let v = sphere_prism_volume(c, R, t.map(|k| x[k as usize]), H);
+                    if v > 0.0 {
+                        vol += v;
+                        pairs += 1;
+                    }
                 }
             }
+            assert!(pairs > 0);
+            assert_eq!(w.pairs, pairs);
+            assert!(
+                (w.volume - vol).abs() < 1e-12 * vol,
+                "{} vs {vol}",
+                w.volume
+            );
         }
-        assert!(pairs > 0);
-        assert_eq!(w.pairs, pairs);
-        assert!(
-            (w.volume - vol).abs() < 1e-12 * vol,
-            "{} vs {vol}",
-            w.volume
-        );
     }
 
     #[test]
