@@ -96,8 +96,8 @@ enum Command {
         #[arg(long)]
         voxel_check: bool,
         /// Leave out the void's exact probe positions touching three beads (faster by
-        /// ≈ 0.1–0.6 s per 62k-bead snapshot, but the void converges more slowly with the voxel;
-        /// docs/density.md).
+        /// ≈ 0.2–0.35 s per 62k-bead snapshot below D1 = 0.3, but the void converges more
+        /// slowly with the voxel; docs/density.md).
         #[arg(long)]
         no_corners: bool,
     },

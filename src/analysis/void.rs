@@ -61,12 +61,13 @@
 //! O(N·(r_p + h/2)³/voxel³ + B·D + n²) time, B the voxels of the box, n² the wall cube's
 //! columns; memory one byte per voxel of the box when (r_p/voxel + 1/4)² < 254 (default: 22.04),
 //! otherwise two or four bytes per voxel, plus 4n² bytes for the columns. Every step runs in
-//! parallel but the union–find over the free runs of the flood fill. With `CRUMPLE_LOG=crumple::analysis::void=debug` each
-//! call logs its box and the seconds of its phases. Figures: docs/performance.md, "D2 analysis
+//! parallel but the union–find over the free runs of the flood fill. With
+//! `CRUMPLE_LOG=crumple::analysis::void=debug` each call logs its box and the seconds of its
+//! phases. Figures: docs/performance.md, "D2 analysis
 //! cost". The corners (3b) add O(N_exposed·n_nb²) for the triples (n_nb the beads within
 //! 2(r_p + h/2) whose circle with the bead no single bead covers, a few in a sheet) and one
-//! painted probe ball per corner: 0.1–0.6 s per paper-size snapshot (247 172 corners on the
-//! flat sheet). The byte grid is kept from call to call (the largest so far, until the process
+//! painted probe ball per corner: 0.2–0.35 s of a paper-size snapshot's D2 below D1 = 0.3, little
+//! above (247 172 corners on the flat sheet; docs/performance.md, "Seventeenth session"). The byte grid is kept from call to call (the largest so far, until the process
 //! ends: 2.3 × 10⁸ bytes for a flat paper-size sheet), so that a run's snapshots do not each
 //! fault in and zero a fresh one.
 //!
@@ -113,7 +114,7 @@ pub struct VoidOptions {
     pub bead_radius: f64,
     /// Add the exact probe centres touching three beads (step 3b; on by default, `crumple
     /// analyze --no-corners` leaves them out): the void converges faster with the voxel, at a
-    /// cost of ≈ 0.1–0.6 s per 62k-bead snapshot (docs/density.md). Absent in a stored record
+    /// cost of ≈ 0.2–0.35 s per 62k-bead snapshot below D1 = 0.3 (docs/density.md). Absent in a stored record
     /// (written before the corners existed) it reads as false.
     #[serde(default)]
     pub corners: bool,
@@ -707,8 +708,7 @@ fn compute(
         keep,
         false_seeds: &false_seeds,
     };
-    let (reached_in_box, free_in_box) = run_fill(&mut state, nx, ny, &cut, &seeds);
-    let mut reached_in_box = reached_in_box;
+    let (mut reached_in_box, free_in_box) = run_fill(&mut state, nx, ny, &cut, &seeds);
     let t_runs = clock.elapsed().as_secs_f64() - t_mark;
     let (necks, neck_voxels) = open_necks(&mut state, &region, x, &touches, rb, v, r_probe, &cut);
     reached_in_box += neck_voxels;
