@@ -63,13 +63,13 @@
 //! otherwise two or four bytes per voxel, plus 4n² bytes for the columns. Every step runs in
 //! parallel but the union–find over the free runs of the flood fill. With
 //! `CRUMPLE_LOG=crumple::analysis::void=debug` each call logs its box and the seconds of its
-//! phases. Figures: docs/performance.md, "D2 analysis
-//! cost". The corners (3b) add O(N_exposed·n_nb²) for the triples (n_nb the beads within
-//! 2(r_p + h/2) whose circle with the bead no single bead covers, a few in a sheet) and one
-//! painted probe ball per corner: 0.2–0.35 s of a paper-size snapshot's D2 below D1 = 0.3, little
-//! above (247 172 corners on the flat sheet; docs/performance.md, "Seventeenth session"). The byte grid is kept from call to call (the largest so far, until the process
-//! ends: 2.3 × 10⁸ bytes for a flat paper-size sheet), so that a run's snapshots do not each
-//! fault in and zero a fresh one.
+//! phases. Figures: docs/performance.md, "D2 analysis cost". The corners (3b) add
+//! O(N_exposed·n_nb²) for the triples (n_nb the beads within 2(r_p + h/2) whose circle with the
+//! bead no single bead covers, a few in a sheet) and one painted probe ball per corner:
+//! 0.2–0.35 s of a paper-size snapshot's D2 below D1 = 0.3, little above (247 172 corners on the
+//! flat sheet; docs/performance.md, "Seventeenth session"). The byte grid is kept from call to
+//! call (the largest so far, until the process ends: 2.3 × 10⁸ bytes for a flat paper-size
+//! sheet), so that a run's snapshots do not each fault in and zero a fresh one.
 //!
 //! # Errors
 //! [`void_volume`] and [`void_cross_section`] return [`VoidError`] for non-positive or non-finite
@@ -114,8 +114,8 @@ pub struct VoidOptions {
     pub bead_radius: f64,
     /// Add the exact probe centres touching three beads (step 3b; on by default, `crumple
     /// analyze --no-corners` leaves them out): the void converges faster with the voxel, at a
-    /// cost of ≈ 0.2–0.35 s per 62k-bead snapshot below D1 = 0.3 (docs/density.md). Absent in a stored record
-    /// (written before the corners existed) it reads as false.
+    /// cost of ≈ 0.2–0.35 s per 62k-bead snapshot below D1 = 0.3 (docs/density.md). Absent in a
+    /// stored record (written before the corners existed) it reads as false.
     #[serde(default)]
     pub corners: bool,
 }
@@ -1298,8 +1298,9 @@ fn next_open(row: &[u8], mut i: usize) -> usize {
 /// same slab and the next (union–find, roots the smallest run index, serial over the runs, which
 /// are ~1 per 10³ voxels for a loose sheet); (3) the runs of components holding a seed are filled
 /// (parallel). The seeds are decided per run in (1) from the row's kept interval, not marked in
-/// the grid beforehand: that was a pass over every row of the box (0.04 s of a flat start). The reached set is the connected components' and so the same whatever
-/// the method and the thread count.
+/// the grid beforehand: that was a pass over every row of the box (0.04 s of a flat start). The
+/// reached set is the connected components' and so the same whatever the method and the thread
+/// count.
 fn run_fill<K: Fn(usize) -> (usize, usize) + Sync>(
     state: &mut [u8],
     nx: usize,
@@ -1729,38 +1730,32 @@ fn corner_centres(
         lo: boxed[a].lo + (b * EXPOSE_BLOCK) as i64,
         hi: (boxed[a].lo + ((b + 1) * EXPOSE_BLOCK) as i64 - 1).min(boxed[a].hi),
     };
+    // Whether a reached voxel centre within r_exp of `p` lies in block `b` (indices along x, y, z).
+    let reached_in_block = |p: Vec3, b: [usize; 3]| -> bool {
+        if !block_reached[(b[2] * nb_blocks[1] + b[1]) * nb_blocks[0] + b[0]] {
+            return false;
+        }
+        let [xs, ys, zs] = [0, 1, 2].map(|a| block_span(a, b[a]));
+        let (klo, khi) = offset_range(p.z, r_exp, v, zs);
+        (klo..=khi).any(|k| {
+            ball_rows(p, k as f64 * v, r_exp, v, [xs, ys], &mut |j, lo, hi| {
+                let row = ((k - boxed[2].lo) as usize * ny + (j - boxed[1].lo) as usize) * nx;
+                let at = |i: i64| row + (i - boxed[0].lo) as usize;
+                contains_byte(&state[at(lo)..=at(hi)], REACHED)
+            })
+        })
+    };
     let exposed: Vec<bool> = near
         .par_iter()
-        .map(|p| {
+        .map(|&p| {
             let range = |a: usize| {
                 let (lo, hi) = offset_range(p[a], r_exp, v, boxed[a]);
                 let b = |d: i64| (d - boxed[a].lo) as usize / EXPOSE_BLOCK;
                 b(lo)..=b(hi)
             };
-            range(2).any(|bk| {
-                range(1).any(|bj| {
-                    range(0).any(|bi| {
-                        if !block_reached[(bk * nb_blocks[1] + bj) * nb_blocks[0] + bi] {
-                            return false;
-                        }
-                        let (zs, ys, xs) =
-                            (block_span(2, bk), block_span(1, bj), block_span(0, bi));
-                        let (klo, khi) = offset_range(p.z, r_exp, v, zs);
-                        (klo..=khi).any(|k| {
-                            ball_rows(*p, k as f64 * v, r_exp, v, [xs, ys], &mut |j, lo, hi| {
-                                let row = ((k - boxed[2].lo) as usize * ny
-                                    + (j - boxed[1].lo) as usize)
-                                    * nx;
-                                contains_byte(
-                                    &state[row + (lo - boxed[0].lo) as usize
-                                        ..=row + (hi - boxed[0].lo) as usize],
-                                    REACHED,
-                                )
-                            })
-                        })
-                    })
-                })
-            })
+            let mut blocks = range(2)
+                .flat_map(|bk| range(1).flat_map(move |bj| range(0).map(move |bi| [bi, bj, bk])));
+            blocks.any(|b| reached_in_block(p, b))
         })
         .collect();
     // The neighbour lists live in buffers kept per rayon job: a bead's own vectors, grown push

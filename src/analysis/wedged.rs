@@ -64,10 +64,10 @@
 //! keeps memory O(N) for any spread. Triangles whose reach exceeds twice the median (bonds
 //! stretched across layers, as in the density benchmark's folded state, where they had made every
 //! ball try ~10³ triangles) are binned in a second grid of their own; a sheet's triangles all go
-//! to the first. A candidate is skipped when the ball cannot reach the
-//! cylinder of radius e (the triangle's own centroid–vertex distance) and half height h_t around
-//! the centroid along the normal, which holds the prism (on a flat lattice, the second ring of
-//! triangles round a bead): such pairs have a volume of exactly zero. Each bead's sum runs over
+//! to the first. A candidate is skipped when the ball cannot reach the cylinder of radius e (the
+//! triangle's own centroid–vertex distance) and half height h_t around the centroid along the
+//! normal, which holds the prism (on a flat lattice, the second ring of triangles round a bead):
+//! such pairs have a volume of exactly zero. Each bead's sum runs over
 //! the cells in a fixed order and the triangles of a cell in index order; beads are evaluated in
 //! parallel and their sums added in bead order, so the result is bit-identical for any thread
 //! count. Cost O(N) for a compact state (each ball meets O(1) triangles).
@@ -790,13 +790,31 @@ mod tests {
     #[test]
     fn grid_matches_brute_force() {
         let (x, tris, _) = stacked(5.5, 0.08, 3);
-        let n = x.len() as u32;
+        // Every 23rd triangle again, its third vertex moved to the bead farthest from its first.
+        let farthest = |a: u32| {
+            (0..x.len() as u32)
+                .max_by(|&i, &j| {
+                    let d = |k: u32| x[k as usize].distance_squared(x[a as usize]);
+                    d(i).total_cmp(&d(j))
+                })
+                .unwrap()
+        };
         let mut stretched = tris.clone();
         stretched.extend(
             tris.iter()
                 .step_by(23)
-                .map(|t| [t[0], t[1], (t[2] + n / 2) % n]),
+                .map(|t| [t[0], t[1], farthest(t[0])]),
         );
+        // The stretched set has triangles past the second grid's threshold (reach > 2× median).
+        let reach = |t: &[u32; 3]| {
+            let p = t.map(|k| x[k as usize]);
+            let g = (p[0] + p[1] + p[2]) / 3.0;
+            let ext = p.iter().map(|q| q.distance(g)).fold(0.0, f64::max);
+            R + (ext * ext + H * H).sqrt()
+        };
+        let mut reaches: Vec<f64> = stretched.iter().map(reach).collect();
+        reaches.sort_by(f64::total_cmp);
+        assert!(reaches[reaches.len() - 1] > 2.0 * reaches[reaches.len() / 2]);
         for tris in [tris, stretched] {
             let w = wedged_volume(&x, &tris, R, H);
             let mut vol = 0.0;
