@@ -100,6 +100,8 @@ pub enum BenchError {
     Run(#[from] crate::run::RunError),
     #[error(transparent)]
     Eval(#[from] crate::evaluate::EvalError),
+    #[error(transparent)]
+    Load(#[from] crate::io::load::LoadError),
     #[error("{path}: {source}")]
     Io {
         path: PathBuf,

@@ -1,14 +1,11 @@
 //! Evaluating one state with a config's model: each energy term, the wall pressure, the forces.
 //!
-//! A state is a crumple state file (checkpoint or snapshot), a LAMMPS data file or a LAMMPS
-//! `dump custom` trajectory (one frame), told apart by their first bytes. LAMMPS atom ids map
-//! to beads as crumple's export writes them: id = bead index + 1, so a file must hold ids
-//! 1…N for the config's N beads (any order). This is `crumple energy`, and the crumple half of
-//! the LAMMPS cross-check.
+//! A state is anything [`crate::io::load`] reads (crumple state files, LAMMPS data files and
+//! `dump custom` frames, GSD frames). This is `crumple energy`, and the crumple half of the
+//! LAMMPS cross-check.
 
 use crate::config::Config;
-use crate::io::lammps_read::{read_data, read_dump_frame, LammpsError};
-use crate::io::state::{SavedState, StateError, MAGIC};
+pub use crate::io::load::{load_state, LoadError, LoadedState, Source};
 use crate::run::{RunError, Simulation};
 use crate::Vec3;
 use serde::Serialize;
@@ -17,116 +14,11 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 pub enum EvalError {
     #[error(transparent)]
-    State(#[from] StateError),
-    #[error(transparent)]
-    Lammps(#[from] LammpsError),
+    Load(#[from] LoadError),
     #[error(transparent)]
     Run(#[from] RunError),
-    #[error("{path}: {source}")]
-    Io {
-        path: PathBuf,
-        source: std::io::Error,
-    },
     #[error("{path}: {reason}")]
     Mismatch { path: PathBuf, reason: String },
-}
-
-/// Where a state came from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Source {
-    CrumpleState,
-    LammpsData,
-    LammpsDump,
-}
-
-/// A state to evaluate, in bead order.
-#[derive(Debug, Clone)]
-pub struct LoadedState {
-    pub source: Source,
-    pub step: u64,
-    pub x: Vec<Vec3>,
-    pub v: Option<Vec<Vec3>>,
-    /// Plastic rest angles, when the file carries them (crumple states of plastic runs).
-    pub theta_p: Option<Vec<f64>>,
-    pub yield_now: Option<Vec<f64>>,
-    /// The wall radius stored with the state (crumple states only).
-    pub r_wall: Option<f64>,
-    /// The state's config hash (crumple states only).
-    pub config_hash: Option<[u8; 32]>,
-}
-
-/// Reads a state file of any supported kind; `step` picks a frame of a dump (default: last).
-pub fn load_state(path: &Path, step: Option<u64>) -> Result<LoadedState, EvalError> {
-    let head = {
-        use std::io::Read;
-        let mut f = std::fs::File::open(path).map_err(|source| EvalError::Io {
-            path: path.to_owned(),
-            source,
-        })?;
-        let mut b = [0u8; 64];
-        let n = f.read(&mut b).unwrap_or(0);
-        b[..n].to_vec()
-    };
-    if head.starts_with(MAGIC) {
-        let s = SavedState::read(path)?;
-        return Ok(LoadedState {
-            source: Source::CrumpleState,
-            step: s.step,
-            r_wall: Some(s.protocol.radius),
-            config_hash: Some(s.config_hash),
-            theta_p: (!s.theta_p.is_empty()).then_some(s.theta_p),
-            yield_now: (!s.yield_now.is_empty()).then_some(s.yield_now),
-            x: s.x,
-            v: Some(s.v),
-        });
-    }
-    // The bead count is checked against the config by `simulation_at`; here only that the ids
-    // are 1…N (sorted by the readers).
-    let by_id = |ids: &[u64]| -> Result<(), EvalError> {
-        let n = ids.len();
-        if ids.iter().enumerate().any(|(k, &id)| id != k as u64 + 1) {
-            return Err(EvalError::Mismatch {
-                path: path.to_owned(),
-                reason: format!(
-                    "atom ids must be 1…{n} (id = crumple bead index + 1); found {} atoms with ids {}…{}",
-                    ids.len(),
-                    ids.first().copied().unwrap_or(0),
-                    ids.last().copied().unwrap_or(0)
-                ),
-            });
-        }
-        Ok(())
-    };
-    if String::from_utf8_lossy(&head)
-        .trim_start()
-        .starts_with("ITEM:")
-    {
-        let f = read_dump_frame(path, step)?;
-        by_id(&f.ids)?;
-        return Ok(LoadedState {
-            source: Source::LammpsDump,
-            step: f.step,
-            x: f.positions,
-            v: None,
-            theta_p: None,
-            yield_now: None,
-            r_wall: None,
-            config_hash: None,
-        });
-    }
-    let d = read_data(path)?;
-    by_id(&d.ids)?;
-    Ok(LoadedState {
-        source: Source::LammpsData,
-        step: 0,
-        x: d.positions,
-        v: d.velocities,
-        theta_p: None,
-        yield_now: None,
-        r_wall: None,
-        config_hash: None,
-    })
 }
 
 /// The energy terms, pressure and forces of one state.
@@ -167,17 +59,7 @@ pub fn simulation_at(
     path: &Path,
 ) -> Result<Simulation, EvalError> {
     let mut sim = Simulation::new(cfg)?;
-    let n = sim.sys.beads();
-    if state.x.len() != n {
-        return Err(EvalError::Mismatch {
-            path: path.to_owned(),
-            reason: format!(
-                "{} beads, but the config's sheet (r0 = {}) has {n}",
-                state.x.len(),
-                sim.cfg.sheet.r0
-            ),
-        });
-    }
+    state.check_beads(sim.sys.beads(), sim.cfg.sheet.r0, path)?;
     sim.sys.x.clone_from(&state.x);
     if let Some(v) = &state.v {
         sim.sys.v.clone_from(v);

@@ -21,6 +21,7 @@
 
 pub mod analysis;
 pub mod bench;
+pub mod build;
 pub mod config;
 pub mod energy;
 pub mod evaluate;

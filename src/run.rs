@@ -2,10 +2,7 @@
 //! resume, and the diagnosis of runs that diverge.
 
 use crate::config::{d1_of, Config, ConfigError, Stop};
-use crate::energy::plasticity::PlasticLaw;
-use crate::energy::{
-    Bending, Clock, Energies, Fault, Model, Stretching, TriangleBarrier, Wall, Wca, WcaForm,
-};
+use crate::energy::{Clock, Energies, Fault};
 use crate::integrate::protocol::WallFault;
 use crate::integrate::{Langevin, Phase, Protocol, ProtocolState, SimClock, StepEvent, StepSize};
 use crate::io::state::{Kind, SavedState, StateError};
@@ -165,16 +162,6 @@ pub struct Info {
     pub expected_memory_bytes: usize,
 }
 
-/// The triangle barrier's form of a resolved config (`None` when switched off).
-fn barrier_form(cfg: &Config) -> Option<WcaForm> {
-    let t = &cfg.triangle_barrier;
-    let sigma = t.sigma.unwrap();
-    (sigma > 0.0).then(|| WcaForm {
-        epsilon: t.epsilon.unwrap(),
-        sigma,
-    })
-}
-
 pub fn describe(cfg: &Config) -> Info {
     let sheet = Sheet::disc(cfg.sheet.r0 + cfg.h());
     let t = &sheet.topology;
@@ -209,7 +196,7 @@ pub fn describe(cfg: &Config) -> Info {
             cfg.self_avoidance.sigma.unwrap(),
             cfg.wall.epsilon.unwrap(),
             cfg.wall.sigma.unwrap(),
-            barrier_form(cfg).map(|f| (f.epsilon, f.sigma)),
+            crate::build::barrier_form(cfg).map(|f| (f.epsilon, f.sigma)),
         ),
         dt_max_flat_springs: moduli.dt_max(),
         adaptive: StepSize::from_config(cfg).map(|s| (s.every, s.omega_dt)),
@@ -231,40 +218,8 @@ impl Simulation {
     /// A fresh simulation: flat perturbed sheet at rest, wall at its start radius.
     pub fn new(cfg: &Config) -> Result<Self, RunError> {
         let cfg = cfg.resolve()?;
-        let h = cfg.h();
-        let sheet = Sheet::disc(cfg.sheet.r0 + h);
-        let moduli = cfg.moduli();
-        let m = &cfg.material;
-        let law = m.plastic.unwrap().then(|| PlasticLaw {
-            yield_angle: m.yield_angle_deg.unwrap().to_radians(),
-            hardening: m.hardening.unwrap(),
-        });
-        let sa = &cfg.self_avoidance;
-        let model = Model {
-            stretching: Stretching {
-                k: moduli.k_lattice,
-            },
-            bending: Bending::new(moduli.kappa_lattice, law, sheet.topology.hinges.len()),
-            wca: Wca::new(
-                WcaForm {
-                    epsilon: sa.epsilon.unwrap(),
-                    sigma: sa.sigma.unwrap(),
-                },
-                sa.skin.unwrap(),
-                sa.overlap_limit.unwrap(),
-            ),
-            barrier: TriangleBarrier {
-                form: barrier_form(&cfg),
-            },
-            wall: Wall::new(
-                WcaForm {
-                    epsilon: cfg.wall.epsilon.unwrap(),
-                    sigma: cfg.wall.sigma.unwrap(),
-                },
-                cfg.wall.r_start.unwrap(),
-            ),
-            times: Default::default(),
-        };
+        let sheet = crate::build::sheet(&cfg);
+        let model = crate::build::model(&cfg, &sheet);
         let d = &cfg.dynamics;
         let x = initial_sheet(
             &sheet.flat,

@@ -6,6 +6,7 @@ pub mod density;
 pub mod fit;
 pub mod plot;
 pub mod report;
+pub mod ridges;
 pub mod void;
 pub mod wedged;
 pub mod whole_range;

@@ -74,7 +74,8 @@ pub mod type_id {
     }
 }
 
-const MAGIC: u64 = 0x65DF_65DF_65DF_65DF;
+/// The file layer's magic number, the first 8 bytes of every GSD file (little-endian).
+pub const MAGIC: u64 = 0x65DF_65DF_65DF_65DF;
 const HEADER_SIZE: u64 = 256;
 const ENTRY_SIZE: u64 = 32;
 /// The namelist is allocated in units of this many bytes (the header counts units, not bytes).
@@ -501,7 +502,7 @@ impl GsdReader {
 
     /// `configuration/step` of `frame` under the schema's rule: this frame's chunk, else frame
     /// 0's, else 0.
-    fn step(&self, frame: usize) -> Result<u64, GsdError> {
+    pub fn step(&self, frame: usize) -> Result<u64, GsdError> {
         for f in [frame, 0] {
             if let Some(c) = self.try_chunk(f, "configuration/step")? {
                 return c

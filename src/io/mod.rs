@@ -1,10 +1,11 @@
-//! File formats: the binary state file (checkpoints and snapshots), the thermo table, and
-//! atomic writes.
+//! File formats: the binary state file (checkpoints and snapshots), the thermo table, the
+//! viewer formats, LAMMPS files, one loader of a state from any of them, and atomic writes.
 
 pub mod frame;
 pub mod gsd;
 pub mod lammps;
 pub mod lammps_read;
+pub mod load;
 pub mod state;
 pub mod thermo;
 pub mod vtk;
