@@ -39,7 +39,10 @@ impl Samples {
 
     /// The nearest ridge within `band` of (x, y); ties to the lower ridge id.
     fn nearest(&self, x: f64, y: f64, band: f64) -> Option<u32> {
-        let (cx, cy) = ((x / self.cell).floor() as i64, (y / self.cell).floor() as i64);
+        let (cx, cy) = (
+            (x / self.cell).floor() as i64,
+            (y / self.cell).floor() as i64,
+        );
         let mut best: Option<(f64, u32)> = None;
         for i in cx - 1..=cx + 1 {
             for j in cy - 1..=cy + 1 {

@@ -122,10 +122,7 @@ impl Dual {
             .triangles
             .iter()
             .map(|t| {
-                let c = t
-                    .iter()
-                    .fold(Vec3::ZERO, |s, &b| s + mesh.flat[b as usize])
-                    / 3.0;
+                let c = t.iter().fold(Vec3::ZERO, |s, &b| s + mesh.flat[b as usize]) / 3.0;
                 [c.x, c.y]
             })
             .collect();

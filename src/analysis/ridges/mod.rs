@@ -24,6 +24,7 @@ pub mod fields;
 pub mod merge;
 pub mod mesh;
 pub mod network;
+pub mod synthetic;
 pub mod watershed;
 
 use crate::Vec3;
@@ -50,6 +51,8 @@ pub struct RidgeOptions {
     pub max_gap: f64,
     /// Largest turn between a ridge's direction and a bridge or its continuation.
     pub max_turn: f64,
+    /// A ridge line turning by more than this is split into two ridges (a kink vertex).
+    pub kink_angle: f64,
     /// Least mean |θ| along a bridge between two ends.
     pub bridge_angle: f64,
     /// Shortest ridge kept.
@@ -68,6 +71,7 @@ impl Default for RidgeOptions {
             ridge_angle: 6f64.to_radians(),
             max_gap: 4.0,
             max_turn: 30f64.to_radians(),
+            kink_angle: 45f64.to_radians(),
             bridge_angle: 3f64.to_radians(),
             min_length: 2.0,
             band: 2.0,
@@ -91,11 +95,29 @@ impl RidgeOptions {
                 return Err(format!("{name} = {v}: must be finite and >= 0"));
             }
         }
-        if !(self.max_turn.is_finite() && self.max_turn > 0.0 && self.max_turn <= std::f64::consts::PI) {
-            return Err(format!("max_turn = {} rad: must be in (0, 180] degrees", self.max_turn));
+        if !(self.kink_angle.is_finite()
+            && self.kink_angle > 0.0
+            && self.kink_angle <= std::f64::consts::PI)
+        {
+            return Err(format!(
+                "kink_angle = {} rad: must be in (0, 180] degrees",
+                self.kink_angle
+            ));
+        }
+        if !(self.max_turn.is_finite()
+            && self.max_turn > 0.0
+            && self.max_turn <= std::f64::consts::PI)
+        {
+            return Err(format!(
+                "max_turn = {} rad: must be in (0, 180] degrees",
+                self.max_turn
+            ));
         }
         if !(self.band.is_finite() && self.band > 0.0 && self.band <= 20.0) {
-            return Err(format!("band = {}: must be in (0, 20] lattice units", self.band));
+            return Err(format!(
+                "band = {}: must be in (0, 20] lattice units",
+                self.band
+            ));
         }
         Ok(())
     }
@@ -160,9 +182,12 @@ pub fn find_ridges(
     x: &[Vec3],
     opts: &RidgeOptions,
 ) -> RidgeNetwork {
-    let f = fields::curvature(dual, &fields.theta, opts.smooth);
-    let markers = watershed::h_minima(dual, &f, opts.depth);
-    let basin = watershed::flood(dual, &f, &markers);
+    // Markers from the smoothed field (robust to noise), flood on the raw one (the boundaries
+    // then run through the bent hinges themselves, not a triangle or two beside them).
+    let smooth = fields::curvature(dual, &fields.theta, opts.smooth);
+    let markers = watershed::h_minima(dual, &smooth, opts.depth);
+    let raw = fields::curvature(dual, &fields.theta, 0);
+    let basin = watershed::flood(dual, &raw, &markers);
     let (facet, n_facets) = merge::facets(
         dual,
         &fields.theta,

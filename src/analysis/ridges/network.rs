@@ -15,6 +15,7 @@
 //!    `bridge_angle` over the hinges along the straight gap, are joined into one ridge; closest
 //!    pairs first. Then two ridges that are the only ones at a node and continue each other
 //!    within `max_turn` are joined there (a ridge that crossed a dissolved facet boundary).
+//!    A line that turns by more than `kink_angle` (the tip of a d-cone) is split there.
 //! 4. Ridges shorter than `min_length` are dropped.
 //!
 //! Lengths are those of the polyline through the ridge's end beads and the midpoints of its
@@ -36,6 +37,8 @@ pub enum VertexKind {
     Rim,
     /// The ridge fades out inside the sheet.
     End,
+    /// The line turns by more than `kink_angle` (the tip of a d-cone, a bent ridge).
+    Kink,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -156,10 +159,7 @@ pub fn chains(mesh: &Mesh, dual: &Dual, facet: &[u32]) -> (Vec<Path>, HashMap<u3
             if nodes.contains_key(&next) {
                 break;
             }
-            match adj[next as usize]
-                .iter()
-                .find(|&&(_, h)| !used[h as usize])
-            {
+            match adj[next as usize].iter().find(|&&(_, h)| !used[h as usize]) {
                 Some(&e) => edge = e,
                 None => break, // a closed line back at its start
             }
@@ -193,7 +193,11 @@ pub fn chains(mesh: &Mesh, dual: &Dual, facet: &[u32]) -> (Vec<Path>, HashMap<u3
 /// Splits a chain where its fold fades (see the module doc), keeping short weak dips.
 fn split_faded(path: &Path, theta: &[f64], flat: &[Vec3], opts: &RidgeOptions) -> Vec<Path> {
     let m = path.hinges.len();
-    let abs: Vec<f64> = path.hinges.iter().map(|&h| theta[h as usize].abs()).collect();
+    let abs: Vec<f64> = path
+        .hinges
+        .iter()
+        .map(|&h| theta[h as usize].abs())
+        .collect();
     let strong: Vec<bool> = (0..m)
         .map(|i| {
             let (lo, hi) = (i.saturating_sub(2), (i + 3).min(m));
@@ -234,6 +238,60 @@ fn split_faded(path: &Path, theta: &[f64], flat: &[Vec3], opts: &RidgeOptions) -
             hinges: path.hinges[s..e].to_vec(),
         })
         .collect()
+}
+
+/// Splits a piece where it turns by more than `max_turn`: at each bead, the direction from the
+/// bead 4 lattice units back to it against the direction from it to the bead 4 units ahead
+/// (far enough that a lattice path's zigzag reads as straight); among consecutive beads over
+/// the limit, the one of the largest turn.
+fn split_kinks(path: &Path, flat: &[Vec3], max_turn: f64) -> Vec<Path> {
+    let b = &path.beads;
+    let m = b.len();
+    let reach = 4.0;
+    let pos = |i: usize| flat[b[i] as usize];
+    let turn = |i: usize| -> f64 {
+        let (mut j, mut k) = (i, i);
+        while j > 0 && pos(j).distance(pos(i)) < reach {
+            j -= 1;
+        }
+        while k + 1 < m && pos(k).distance(pos(i)) < reach {
+            k += 1;
+        }
+        if pos(j).distance(pos(i)) < reach || pos(k).distance(pos(i)) < reach {
+            return 0.0; // too near an end to tell
+        }
+        let (u, v) = ((pos(i) - pos(j)).normalize(), (pos(k) - pos(i)).normalize());
+        u.dot(v).clamp(-1.0, 1.0).acos()
+    };
+    let turns: Vec<f64> = (0..m)
+        .map(|i| if i == 0 || i + 1 == m { 0.0 } else { turn(i) })
+        .collect();
+    let mut cuts = Vec::new();
+    let mut i = 1;
+    while i + 1 < m {
+        if turns[i] > max_turn {
+            let s = i;
+            while i + 1 < m && turns[i] > max_turn {
+                i += 1;
+            }
+            let best = (s..i)
+                .max_by(|&p, &q| turns[p].total_cmp(&turns[q]).then(q.cmp(&p)))
+                .unwrap();
+            cuts.push(best);
+        } else {
+            i += 1;
+        }
+    }
+    let mut out = Vec::new();
+    let mut start = 0;
+    for c in cuts.into_iter().chain([m - 1]) {
+        out.push(Path {
+            beads: b[start..=c].to_vec(),
+            hinges: path.hinges[start..c].to_vec(),
+        });
+        start = c;
+    }
+    out
 }
 
 /// Unit direction in the reference plane in which `beads` leave their last bead (from a bead
@@ -297,11 +355,18 @@ pub fn network(
     opts: &RidgeOptions,
 ) -> (Vec<Ridge>, Vec<Vertex>) {
     let flat = mesh.flat;
-    let (chains, nodes) = chains(mesh, dual, facet);
-    let mut pieces: Vec<Path> = chains
-        .iter()
-        .flat_map(|c| split_faded(c, theta, flat, opts))
-        .collect();
+    let (chains, mut nodes) = chains(mesh, dual, facet);
+    let mut pieces: Vec<Path> = Vec::new();
+    for c in &chains {
+        for p in split_faded(c, theta, flat, opts) {
+            for k in split_kinks(&p, flat, opts.kink_angle) {
+                if k.beads[0] != p.beads[0] {
+                    nodes.insert(k.beads[0], VertexKind::Kink);
+                }
+                pieces.push(k);
+            }
+        }
+    }
     let is_node = |b: u32| nodes.contains_key(&b);
 
     // Bridging of free ends: ends (a piece end that is not a node), closest pairs first.
@@ -358,9 +423,9 @@ pub fn network(
                     continue;
                 }
                 let mid = [(p.x + q.x) * 0.5, (p.y + q.y) * 0.5];
-                let better = best.as_ref().is_none_or(|b| {
-                    (gap, mid[0], mid[1]) < (b.0, b.1[0], b.1[1])
-                });
+                let better = best
+                    .as_ref()
+                    .is_none_or(|b| (gap, mid[0], mid[1]) < (b.0, b.1[0], b.1[1]));
                 if better {
                     best = Some((gap, mid, e1, e2));
                 }
@@ -386,14 +451,20 @@ pub fn network(
             .filter(|(_, v)| v.len() == 2 && v[0].0 != v[1].0)
             .map(|(b, v)| (b, v[0], v[1]))
             .filter(|&(_, e1, e2)| {
-                turn_ok(dir_of(&pieces[e1.0], e1.1), -dir_of(&pieces[e2.0], e2.1), opts.max_turn)
+                turn_ok(
+                    dir_of(&pieces[e1.0], e1.1),
+                    -dir_of(&pieces[e2.0], e2.1),
+                    opts.max_turn,
+                )
             })
             .collect();
         cands.sort_unstable_by(|a, b| {
             let (p, q) = (flat[a.0 as usize], flat[b.0 as usize]);
             p.x.total_cmp(&q.x).then(p.y.total_cmp(&q.y))
         });
-        let Some(&(_, e1, e2)) = cands.first() else { break };
+        let Some(&(_, e1, e2)) = cands.first() else {
+            break;
+        };
         pieces = join(pieces, e1, e2);
     }
 

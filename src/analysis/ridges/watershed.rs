@@ -184,7 +184,11 @@ mod tests {
             })
             .collect();
         let m = h_minima(&dual, &f, 0.2);
-        assert_eq!(m.len(), 2, "the 0.05 dip is shallower than h and makes no basin");
+        assert_eq!(
+            m.len(),
+            2,
+            "the 0.05 dip is shallower than h and makes no basin"
+        );
         let all = h_minima(&dual, &f, 0.0);
         assert!(all.len() > 2, "with h = 0 the dip is a basin of its own");
         let label = flood(&dual, &f, &m);
