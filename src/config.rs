@@ -1163,6 +1163,11 @@ pub fn d1_of(n: usize, h: f64, r: f64) -> f64 {
     n as f64 * (h / 2.0).powi(3) / r.powi(3)
 }
 
+/// P* = (P/Y)(R0/h) of a resolved config, Y = k_S/h the 3D Young's modulus.
+pub fn p_star_of(cfg: &Config, p: f64) -> f64 {
+    p / cfg.moduli().young_3d * (cfg.sheet.r0 / cfg.h())
+}
+
 /// The wall radius at which D1 reaches `d1`.
 pub fn radius_for_d1(n: usize, h: f64, d1: f64) -> f64 {
     (n as f64 / d1).cbrt() * h / 2.0

@@ -387,7 +387,7 @@ impl Simulation {
     }
 
     pub fn p_star(&self, p: f64) -> f64 {
-        p / self.cfg.moduli().young_3d * (self.cfg.sheet.r0 / self.cfg.h())
+        crate::config::p_star_of(&self.cfg, p)
     }
 
     /// One integration step.

@@ -13,11 +13,10 @@
 //! * `es_over_eb` = E_stretch/E_bend of the snapshot: runs held in an axisymmetric cup show
 //!   E_stretch ≫ E_bend at low D1 (docs/robustness.md); their early rows describe the cup.
 
+use super::state::{Analysis, Frame};
 use super::void::{void_cross_section, void_volume, CrossSection, VoidOptions};
 use super::wedged::wedged_volume;
 use crate::config::Config;
-use crate::io::state::SavedState;
-use crate::run::Simulation;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
@@ -44,6 +43,10 @@ pub enum AnalysisError {
     State(#[from] crate::io::state::StateError),
     #[error(transparent)]
     Run(#[from] crate::run::RunError),
+    #[error(transparent)]
+    Load(#[from] crate::io::load::LoadError),
+    #[error(transparent)]
+    Config(#[from] crate::config::ConfigError),
 }
 
 /// Options of the density analysis.
@@ -124,16 +127,17 @@ pub fn analyze_run(
     let snaps = snapshot_paths(dir)?;
     let mut rows = Vec::with_capacity(snaps.len());
     let mut last_section = None;
+    let an = Analysis::new(cfg)?;
     for (k, p) in snaps.iter().enumerate() {
-        let saved = SavedState::read(p)?;
-        let sim = Simulation::from_saved(cfg, saved, p)?;
+        let frame = an.load(p, None, true)?;
         let last = k + 1 == snaps.len();
-        let (row, cs) = density_row(&sim, &pressures, &levels, opts, last).map_err(|msg| {
-            AnalysisError::Input {
-                path: p.clone(),
-                msg,
-            }
-        })?;
+        let (row, cs) =
+            density_row(&an, &frame, &pressures, &levels, opts, last).map_err(|msg| {
+                AnalysisError::Input {
+                    path: p.clone(),
+                    msg,
+                }
+            })?;
         rows.push(row);
         last_section = cs.map(|cs| (p.clone(), cs));
     }
@@ -144,16 +148,22 @@ pub fn analyze_run(
 /// the pressure-controlled wall's level ends (empty otherwise). With `section`, also the void's
 /// z = 0 cross-section (the same void).
 pub fn density_row(
-    sim: &Simulation,
+    an: &Analysis,
+    frame: &Frame,
     pressures: &[(u64, f64)],
     levels: &[(u64, f64)],
     opts: &DensityOptions,
     section: bool,
 ) -> Result<(DensityRow, Option<CrossSection>), String> {
-    let step = sim.sys.step;
-    let r = sim.pstate.radius;
-    let h = sim.cfg.h();
-    let r0 = sim.cfg.sheet.r0;
+    let step = frame.state.step;
+    let r = frame
+        .r_wall
+        .ok_or("the state carries no wall radius (the density needs the wall's volume)")?;
+    let h = an.h();
+    let r0 = an.cfg.sheet.r0;
+    let model = an.model_at(frame, None);
+    let x = &frame.state.x;
+    let topo = &an.sheet.topology;
     let near: Vec<f64> = pressures
         .iter()
         .filter(|(s, _)| s.abs_diff(step) <= opts.window)
@@ -163,37 +173,35 @@ pub fn density_row(
     let p = if let Some(p) = level {
         p
     } else if near.is_empty() {
-        sim.sys.model.wall.last_pressure()
+        model.wall.pressure(x)
     } else {
         near.iter().sum::<f64>() / near.len() as f64
     };
     let v = 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
     let (void, cs) = if section {
-        let cs = void_cross_section(&sim.sys.x, r, &opts.void).map_err(|e| e.to_string())?;
+        let cs = void_cross_section(x, r, &opts.void).map_err(|e| e.to_string())?;
         (cs.volume, Some(cs))
     } else {
-        let void = void_volume(&sim.sys.x, r, &opts.void).map_err(|e| e.to_string())?;
+        let void = void_volume(x, r, &opts.void).map_err(|e| e.to_string())?;
         (void, None)
     };
-    let wedged = wedged_volume(
-        &sim.sys.x,
-        &sim.sys.sheet.topology.triangles,
-        h / 2.0,
-        h / 2.0,
+    let wedged = wedged_volume(x, &topo.triangles, h / 2.0, h / 2.0);
+    let (e_stretch, e_bend) = (
+        crate::energy::EnergyTerm::energy(&model.stretching, topo, x),
+        crate::energy::EnergyTerm::energy(&model.bending, topo, x),
     );
-    let e = sim.energies();
     let row = DensityRow {
         step,
         r_wall: r,
-        p_star: sim.p_star(p),
-        d1: sim.d1(),
+        p_star: an.p_star(p),
+        d1: an.d1(r),
         d2: std::f64::consts::PI * r0 * r0 * h / (v - void.void_volume + wedged.volume),
         v_void_frac: void.void_volume / v,
         v_wedged_frac: wedged.volume / v,
         void_volume: void.void_volume,
         wedged_volume: wedged.volume,
         wedged_pairs: wedged.pairs,
-        es_over_eb: e.e_stretch / e.e_bend,
+        es_over_eb: e_stretch / e_bend,
     };
     Ok((row, cs))
 }
@@ -233,20 +241,21 @@ pub fn voxel_check(
     let h = cfg.h();
     let r0 = cfg.sheet.r0;
     let mut out = Vec::new();
+    let an = Analysis::new(cfg)?;
     for p in snapshot_paths(dir)? {
-        let saved = SavedState::read(&p)?;
-        let sim = Simulation::from_saved(cfg, saved, &p)?;
-        let Some(row) = rows.iter().find(|r| r.step == sim.sys.step) else {
+        let frame = an.load(&p, None, true)?;
+        let Some(row) = rows.iter().find(|r| r.step == frame.state.step) else {
             continue;
         };
-        let r = sim.pstate.radius;
+        let Some(r) = frame.r_wall else { continue };
+        let x = &frame.state.x;
         let v = 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
         let err = |e: super::void::VoidError| AnalysisError::Input {
             path: p.clone(),
             msg: e.to_string(),
         };
-        let full = void_volume(&sim.sys.x, r, &opts.void).map_err(err)?;
-        let fine = void_volume(&sim.sys.x, r, &half).map_err(err)?;
+        let full = void_volume(x, r, &opts.void).map_err(err)?;
+        let fine = void_volume(x, r, &half).map_err(err)?;
         let vh = fine.void_volume;
         let d2_half = std::f64::consts::PI * r0 * r0 * h / (v - vh + row.wedged_volume);
         out.push(VoxelCheckRow {
