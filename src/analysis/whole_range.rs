@@ -29,8 +29,8 @@
 //! ChaCha8, reproducible).
 
 use super::fit::alpha_of;
-use rand_chacha::rand_core::{RngCore, SeedableRng};
-use rmpfit::{MPConfig, MPFitter, MPPar, MPResult};
+use super::fit::line::{bootstrap, interval};
+use super::fit::lm::{levenberg_marquardt, Bound, LmOptions};
 use serde::Serialize;
 
 /// The candidate forms.
@@ -189,63 +189,6 @@ pub const DMAX_UPPER: f64 = 100.0;
 /// Fewest points a whole-range fit needs beyond its parameter count.
 pub const EXTRA_POINTS: usize = 3;
 
-struct Problem<'a> {
-    form: Form,
-    pts: &'a [(f64, f64)], // (D, ln P*)
-    pars: Vec<MPPar>,
-    cfg: MPConfig,
-}
-
-impl MPFitter for Problem<'_> {
-    fn eval(&mut self, q: &[f64], dev: &mut [f64]) -> MPResult<()> {
-        for (r, &(d, y)) in dev.iter_mut().zip(self.pts) {
-            *r = y - self.form.ln_p(q, d);
-        }
-        Ok(())
-    }
-    fn number_of_points(&self) -> usize {
-        self.pts.len()
-    }
-    fn config(&self) -> &MPConfig {
-        &self.cfg
-    }
-    fn parameters(&self) -> &[MPPar] {
-        &self.pars
-    }
-    fn jacobian(
-        &mut self,
-        q: &[f64],
-        dev: &mut [f64],
-        derivs: &mut [Option<Vec<f64>>],
-    ) -> MPResult<()> {
-        let mut g = [0.0; 4];
-        for (i, (r, &(d, y))) in dev.iter_mut().zip(self.pts).enumerate() {
-            *r = y - self.form.ln_p(q, d);
-            self.form.grad(q, d, &mut g);
-            for (j, col) in derivs.iter_mut().enumerate() {
-                if let Some(c) = col {
-                    c[i] = -g[j];
-                }
-            }
-        }
-        Ok(())
-    }
-}
-
-fn bounded(lo: Option<f64>, hi: Option<f64>) -> MPPar {
-    let mut p = MPPar::new();
-    p.side = rmpfit::MPSide::User;
-    if let Some(l) = lo {
-        p.limited_low = true;
-        p.limit_low = l;
-    }
-    if let Some(h) = hi {
-        p.limited_up = true;
-        p.limit_up = h;
-    }
-    p
-}
-
 fn rss_of(form: Form, q: &[f64], pts: &[(f64, f64)]) -> f64 {
     pts.iter()
         .map(|&(d, y)| (y - form.ln_p(q, d)).powi(2))
@@ -271,12 +214,12 @@ fn lm(form: Form, pts: &[(f64, f64)], start: &[f64]) -> Option<(Vec<f64>, f64)> 
     let dmax_data = pts.iter().map(|p| p.0).fold(f64::MIN, f64::max);
     let dlo = dmax_data * (1.0 + 1e-6);
     let dhi = dmax_data * DMAX_UPPER;
-    let mut pars = vec![bounded(None, None), bounded(Some(1e-3), Some(1e3))];
+    let mut bounds = vec![Bound::FREE, Bound::between(1e-3, 1e3)];
     if form.k() >= 3 {
-        pars.push(bounded(Some(dlo), Some(dhi)));
+        bounds.push(Bound::between(dlo, dhi));
     }
     if form.k() == 4 {
-        pars.push(bounded(Some(0.0), Some(1e3)));
+        bounds.push(Bound::between(0.0, 1e3));
     }
     let mut q: Vec<f64> = start[..form.k()].to_vec();
     // Starts inside the box.
@@ -287,15 +230,33 @@ fn lm(form: Form, pts: &[(f64, f64)], start: &[f64]) -> Option<(Vec<f64>, f64)> 
     if form.k() == 4 {
         q[3] = q[3].clamp(0.0, 1e3);
     }
-    let mut cfg = MPConfig::new();
-    cfg.max_iter = 500;
-    let mut prob = Problem {
-        form,
-        pts,
-        pars,
-        cfg,
+    // Residuals y − ln P*(D) and their derivatives −∂ ln P*/∂q_j.
+    let mut jacobian = |q: &[f64], dev: &mut [f64], derivs: &mut [Option<Vec<f64>>]| {
+        let mut g = [0.0; 4];
+        for (i, (r, &(d, y))) in dev.iter_mut().zip(pts).enumerate() {
+            *r = y - form.ln_p(q, d);
+            form.grad(q, d, &mut g);
+            for (j, col) in derivs.iter_mut().enumerate() {
+                if let Some(c) = col {
+                    c[i] = -g[j];
+                }
+            }
+        }
     };
-    prob.mpfit(&mut q).ok()?;
+    let fit = levenberg_marquardt(
+        pts.len(),
+        &q,
+        &bounds,
+        LmOptions { max_iter: 500 },
+        |q, dev| {
+            for (r, &(d, y)) in dev.iter_mut().zip(pts) {
+                *r = y - form.ln_p(q, d);
+            }
+        },
+        Some(&mut jacobian),
+    )
+    .ok()?;
+    let q = fit.params;
     let rss = rss_of(form, &q, pts);
     (rss.is_finite() && q.iter().all(|v| v.is_finite())).then_some((q, rss))
 }
@@ -383,33 +344,19 @@ pub fn fit_whole_range(
             continue;
         };
         // Bootstrap.
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ (k as u64) << 32);
-        let mut samples: Vec<Vec<f64>> = Vec::with_capacity(boots);
-        for _ in 0..boots {
-            let mut sample: Vec<(f64, f64)> = (0..n)
-                .map(|_| pts[(rng.next_u64() % n as u64) as usize])
-                .collect();
+        let samples: Vec<Vec<f64>> = bootstrap(&pts, boots, seed ^ (k as u64) << 32, |s| {
+            let mut sample = s.to_vec();
             sample.sort_by(|a, b| a.0.total_cmp(&b.0));
             let mut distinct = sample.clone();
             distinct.dedup_by(|a, b| a.0 == b.0);
             if distinct.len() < k + 1 {
-                continue;
+                return None;
             }
-            if let Some((qb, _)) = best_fit(form, &sample, Some(&q)) {
-                samples.push(qb);
-            }
-        }
-        let pct = |j: usize, p: f64| -> f64 {
-            let mut v: Vec<f64> = samples.iter().map(|s| s[j]).collect();
-            v.sort_by(f64::total_cmp);
-            if v.is_empty() {
-                f64::NAN
-            } else {
-                v[((p * (v.len() - 1) as f64).round() as usize).min(v.len() - 1)]
-            }
-        };
-        let params_lo: Vec<f64> = (0..k).map(|j| pct(j, 0.025)).collect();
-        let params_hi: Vec<f64> = (0..k).map(|j| pct(j, 0.975)).collect();
+            best_fit(form, &sample, Some(&q)).map(|(qb, _)| qb)
+        });
+        let (params_lo, params_hi): (Vec<f64>, Vec<f64>) = (0..k)
+            .map(|j| interval(samples.iter().map(|s| s[j]).collect()))
+            .unzip();
         // s = 1/m: the interval of m, inverted.
         let (s, s_lo, s_hi) = (1.0 / q[1], 1.0 / params_hi[1], 1.0 / params_lo[1]);
         let kk = (k + 1) as f64;

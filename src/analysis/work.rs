@@ -20,8 +20,8 @@
 //! log–log slope of W is biased towards 0 by that constant until R ≪ R_hi; [`fit_offset_power`]
 //! fits W = W0 + c·R^e and recovers e = 1 − q exactly.
 
-use rand_chacha::rand_core::{RngCore, SeedableRng};
-use rmpfit::{MPConfig, MPFitter, MPPar, MPResult};
+use super::fit::line::{bootstrap, interval};
+use super::fit::lm::{levenberg_marquardt, LmOptions};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
@@ -270,32 +270,6 @@ pub struct OffsetPower {
     pub boots: usize,
 }
 
-struct OffsetProblem<'a> {
-    pts: &'a [(f64, f64)],
-    cfg: MPConfig,
-    pars: Vec<MPPar>,
-}
-
-impl MPFitter for OffsetProblem<'_> {
-    /// q = [W0/W_max, ln c, e]; residuals relative to W.
-    fn eval(&mut self, q: &[f64], dev: &mut [f64]) -> MPResult<()> {
-        let wmax = self.pts.iter().map(|p| p.1).fold(0.0, f64::max);
-        for (r, &(x, w)) in dev.iter_mut().zip(self.pts) {
-            *r = (w - (q[0] * wmax + (q[1] + q[2] * x.ln()).exp())) / w;
-        }
-        Ok(())
-    }
-    fn number_of_points(&self) -> usize {
-        self.pts.len()
-    }
-    fn config(&self) -> &MPConfig {
-        &self.cfg
-    }
-    fn parameters(&self) -> &[MPPar] {
-        &self.pars
-    }
-}
-
 fn offset_lm(pts: &[(f64, f64)]) -> Option<(f64, f64, f64, f64)> {
     let wmax = pts.iter().map(|p| p.1).fold(0.0, f64::max);
     // Start: the plain log-log line.
@@ -308,8 +282,6 @@ fn offset_lm(pts: &[(f64, f64)]) -> Option<(f64, f64, f64, f64)> {
     });
     let e0 = if sxx > 0.0 { sxy / sxx } else { -1.0 };
     let mut best: Option<(f64, f64, f64, f64)> = None;
-    let mut cfg = MPConfig::new();
-    cfg.max_iter = 500;
     for f0 in [0.0, -0.5, 0.3] {
         // Shift the start: W0 = f0·W_max, c from the mean of (W − W0)/R^e.
         for e_start in [e0, 1.5 * e0, 0.7 * e0] {
@@ -326,16 +298,22 @@ fn offset_lm(pts: &[(f64, f64)]) -> Option<(f64, f64, f64, f64)> {
                 }
                 v.iter().sum::<f64>() / v.len() as f64
             };
-            let mut q = [f0, ln_c, e_start];
-            let mut prob = OffsetProblem {
-                pts,
-                cfg: cfg.clone(),
-                pars: (0..3).map(|_| MPPar::new()).collect(),
-            };
-            let Ok(st) = prob.mpfit(&mut q) else {
+            // q = [W0/W_max, ln c, e]; residuals relative to W.
+            let Ok(fit) = levenberg_marquardt(
+                pts.len(),
+                &[f0, ln_c, e_start],
+                &[],
+                LmOptions { max_iter: 500 },
+                |q, dev| {
+                    for (r, &(x, w)) in dev.iter_mut().zip(pts) {
+                        *r = (w - (q[0] * wmax + (q[1] + q[2] * x.ln()).exp())) / w;
+                    }
+                },
+                None,
+            ) else {
                 continue;
             };
-            let rss = st.best_norm;
+            let (q, rss) = (fit.params, fit.chi2);
             if q.iter().all(|v| v.is_finite()) && best.is_none_or(|b| rss < b.3) {
                 best = Some((q[0] * wmax, q[1].exp(), q[2], rss));
             }
@@ -365,40 +343,28 @@ pub fn fit_offset_power(
         return None;
     }
     let (w0, c, e, rss) = offset_lm(&pts)?;
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let mut es: Vec<f64> = (0..boots)
-        .filter_map(|_| {
-            let sample: Vec<(f64, f64)> = (0..n)
-                .map(|_| pts[(rng.next_u64() % n as u64) as usize])
-                .collect();
-            let mut xs: Vec<f64> = sample.iter().map(|p| p.0).collect();
-            xs.sort_by(f64::total_cmp);
-            xs.dedup();
-            if xs.len() < 4 {
-                return None;
-            }
-            offset_lm(&sample).map(|b| b.2)
-        })
-        .collect();
-    es.sort_by(f64::total_cmp);
-    let pct = |p: f64| {
-        if es.is_empty() {
-            f64::NAN
-        } else {
-            es[((p * (es.len() - 1) as f64).round() as usize).min(es.len() - 1)]
+    let es: Vec<f64> = bootstrap(&pts, boots, seed, |sample| {
+        let mut xs: Vec<f64> = sample.iter().map(|p| p.0).collect();
+        xs.sort_by(f64::total_cmp);
+        xs.dedup();
+        if xs.len() < 4 {
+            return None;
         }
-    };
+        offset_lm(sample).map(|b| b.2)
+    });
+    let n_boots = es.len();
+    let (e_lo, e_hi) = interval(es);
     Some(OffsetPower {
         e,
-        e_lo: pct(0.025),
-        e_hi: pct(0.975),
+        e_lo,
+        e_hi,
         w0,
         c,
         n,
         rms: (rss / n as f64).sqrt(),
         r_min: pts.iter().map(|p| p.0).fold(f64::MAX, f64::min),
         r_max: pts.iter().map(|p| p.0).fold(f64::MIN, f64::max),
-        boots: es.len(),
+        boots: n_boots,
     })
 }
 

@@ -21,7 +21,7 @@
 //! of the window's points (resampled with replacement by a seeded ChaCha8 generator, so the
 //! interval is reproducible).
 
-use rand_chacha::rand_core::{RngCore, SeedableRng};
+use super::line::{bootstrap, interval, line, r_squared};
 use serde::Serialize;
 
 /// Fewest points a power-law window may have.
@@ -63,42 +63,6 @@ pub enum Region {
 /// α from the exponent s of D ~ P*^s (D ~ P*^{3α/(1+2α)}); the one conversion of the crate.
 pub(crate) fn alpha_of(s: f64) -> f64 {
     s / (3.0 - 2.0 * s)
-}
-
-/// The fraction of the variance of y that the line (slope, intercept) explains.
-fn r_squared(pts: &[(f64, f64)], slope: f64, icpt: f64) -> f64 {
-    let n = pts.len() as f64;
-    let my = pts.iter().map(|p| p.1).sum::<f64>() / n;
-    let tot: f64 = pts.iter().map(|p| (p.1 - my).powi(2)).sum();
-    let res: f64 = pts
-        .iter()
-        .map(|&(x, y)| (y - icpt - slope * x).powi(2))
-        .sum();
-    if tot > 0.0 {
-        1.0 - res / tot
-    } else {
-        0.0
-    }
-}
-
-/// Least squares of y on x: (slope, intercept, RMS residual).
-fn line(pts: &[(f64, f64)]) -> (f64, f64, f64) {
-    let n = pts.len() as f64;
-    let (mx, my) = pts
-        .iter()
-        .fold((0.0, 0.0), |(a, b), &(x, y)| (a + x / n, b + y / n));
-    let (sxx, sxy) = pts.iter().fold((0.0, 0.0), |(a, b), &(x, y)| {
-        (a + (x - mx) * (x - mx), b + (x - mx) * (y - my))
-    });
-    let slope = if sxx > 0.0 { sxy / sxx } else { f64::NAN };
-    let icpt = my - slope * mx;
-    let rms = (pts
-        .iter()
-        .map(|&(x, y)| (y - icpt - slope * x).powi(2))
-        .sum::<f64>()
-        / n)
-        .sqrt();
-    (slope, icpt, rms)
 }
 
 /// Fits D ~ P*^s to `points` (P*, D); points with P* or D not positive and finite are left out.
@@ -152,25 +116,11 @@ pub fn fit_power_law(
     };
     let w = &pts[i..j];
     let (s, icpt, rms) = line(w);
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let mut slopes: Vec<f64> = (0..boots)
-        .filter_map(|_| {
-            let sample: Vec<(f64, f64)> = (0..w.len())
-                .map(|_| w[(rng.next_u64() % w.len() as u64) as usize])
-                .collect();
-            let b = line(&sample).0;
-            b.is_finite().then_some(b)
-        })
-        .collect();
-    slopes.sort_by(f64::total_cmp);
-    let pct = |q: f64| {
-        if slopes.is_empty() {
-            f64::NAN
-        } else {
-            slopes[((q * (slopes.len() - 1) as f64).round() as usize).min(slopes.len() - 1)]
-        }
-    };
-    let (s_lo, s_hi) = (pct(0.025), pct(0.975));
+    let slopes = bootstrap(w, boots, seed, |sample| {
+        let b = line(sample).0;
+        b.is_finite().then_some(b)
+    });
+    let (s_lo, s_hi) = interval(slopes);
     Some(PowerLaw {
         s,
         s_lo,
@@ -190,6 +140,7 @@ pub fn fit_power_law(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rand_chacha::rand_core::{RngCore, SeedableRng};
 
     /// Deterministic ±`amp` relative scatter.
     fn noisy(k: usize, amp: f64) -> f64 {
