@@ -31,6 +31,12 @@
 //! the mean density of a bin with N at its centre is biased by O(Δ²/24) relative, Δ the bin's
 //! width in ln ℓ (≈ 0.1–0.3 σ here: a few 10⁻³, below the statistical error).
 //!
+//! **Bias of the weights.** Weights from the observed counts (Neyman's χ²) favour the bins that
+//! fluctuated low, so the fitted curve passes about one count per bin below the histogram:
+//! A√(πB) comes out near n − (number of bins), not n (≈ 4% low for 500 lengths in 18 bins,
+//! 0.6% for 5000 in 30). B and ℓ0 are hardly affected; the maximum-likelihood A = n/√(πB) in
+//! [`LogNormalFit::mle`] has no such bias.
+//!
 //! The 95% intervals are the 2.5–97.5 percentiles of `boots` bootstrap refits: the lengths
 //! resampled with replacement (seeded ChaCha8, reproducible), rebinned by the same rule, refitted
 //! from the resample's own maximum-likelihood values.
@@ -270,7 +276,7 @@ mod tests {
 
     #[test]
     fn the_algebra_of_the_convention() {
-        for (a, b, l0) in [(50.0, 0.8, 3.0), (7.0, 0.3, 0.05), (1.0, 1.7, 40.0)] {
+        for (a, b, l0) in [(50.0, 0.8f64, 3.0), (7.0, 0.3, 0.05), (1.0, 1.7, 40.0)] {
             let top = l0 * (15.0 * b).exp();
             let total = integral(a, b, l0, top, |_| 1.0);
             assert!(
@@ -298,7 +304,7 @@ mod tests {
     #[test]
     fn known_samples_are_recovered_inside_their_intervals() {
         let (l0, b) = (2.5, 0.8);
-        for (n, seeds, a_tol) in [(500usize, 20u64, 0.05), (5000, 8, 0.02)] {
+        for (n, seeds, a_tol) in [(500usize, 20u64, 0.08), (5000, 8, 0.015)] {
             let se_l0 = b / 2f64.sqrt() / (n as f64).sqrt();
             let se_b = b / (2.0 * n as f64).sqrt();
             let mut covered = [0usize; 2];
@@ -308,13 +314,20 @@ mod tests {
                 assert_eq!(f.n, n);
                 assert!(f.boots >= 190, "{} refits", f.boots);
                 let dl = (f.l0.value / l0).ln();
-                assert!(dl.abs() < 4.0 * se_l0, "n {n} seed {seed}: ℓ0 {}", f.l0.value);
+                assert!(
+                    dl.abs() < 4.0 * se_l0,
+                    "n {n} seed {seed}: ℓ0 {}",
+                    f.l0.value
+                );
                 let db = f.b.value - b;
                 assert!(db.abs() < 6.0 * se_b, "n {n} seed {seed}: B {}", f.b.value);
+                // A√(πB) is n less about one count per bin (the weights' bias, module doc).
                 let total = f.a.value * (PI * f.b.value).sqrt();
+                let k = f.histogram.len() as f64;
                 assert!(
-                    (total / n as f64 - 1.0).abs() < a_tol,
-                    "n {n} seed {seed}: A√(πB) = {total}"
+                    (total / n as f64 - 1.0).abs() < a_tol
+                        && (total - (n as f64 - k)).abs() < (n as f64).sqrt(),
+                    "n {n} seed {seed}: A√(πB) = {total}, {k} bins"
                 );
                 for e in [f.a, f.b, f.l0] {
                     assert!(e.lo <= e.value && e.value <= e.hi, "{e:?}");
@@ -337,9 +350,9 @@ mod tests {
                 for w in h.windows(2) {
                     assert_eq!(w[0].hi, w[1].lo);
                 }
-                let (lmin, lmax) = ls.iter().fold((f64::MAX, 0.0f64), |(a, b), &l| {
-                    (a.min(l), b.max(l))
-                });
+                let (lmin, lmax) = ls
+                    .iter()
+                    .fold((f64::MAX, 0.0f64), |(a, b), &l| (a.min(l), b.max(l)));
                 assert!((h[0].lo / lmin - 1.0).abs() < 1e-12);
                 assert!((h[h.len() - 1].hi / lmax - 1.0).abs() < 1e-12);
                 for bin in h {
