@@ -2,6 +2,7 @@
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
+use crumple::analysis::ridges::RidgeOptions;
 use crumple::config::read_resolved as read_config;
 use crumple::evaluate::{evaluate, load_state};
 use crumple::io::lammps::{Export, Finish};
@@ -67,6 +68,65 @@ enum Command {
         /// Write the per-bead forces to this CSV file: id,fx,fy,fz (id = bead index + 1).
         #[arg(long, value_name = "FILE")]
         forces: Option<PathBuf>,
+    },
+    /// The ridge network of states (snapshot, checkpoint, LAMMPS data or dump, GSD) or of every
+    /// snapshot of run directories: ridges.csv, vertices.csv, ridges.json, network.vtp/.gsd with
+    /// facet and ridge labels, figures; for a run also series.csv (docs/ridges.md).
+    Ridges {
+        /// State files or run directories.
+        #[arg(required = true)]
+        inputs: Vec<PathBuf>,
+        /// The model (default: the config.toml of each input's run).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Output directory (default: RUN/analysis/ridges for a run, STATE.ridges/ for a state).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// The frame of a dump or GSD file (default: the last).
+        #[arg(long)]
+        step: Option<u64>,
+        /// Print the summaries as JSON.
+        #[arg(long)]
+        json: bool,
+        /// Skip D2 (the void and wedged volumes, about 1 s per 62k-bead state).
+        #[arg(long)]
+        no_d2: bool,
+        /// Skip the figures.
+        #[arg(long)]
+        no_figures: bool,
+        /// Rounds of neighbour averaging of the curvature field.
+        #[arg(long, default_value_t = RidgeOptions::default().smooth)]
+        smooth: usize,
+        /// Least depth (degrees) of a basin of the smoothed field that seeds a facet.
+        #[arg(long, default_value_t = RidgeOptions::default().depth.to_degrees())]
+        depth_deg: f64,
+        /// Basins whose common boundary has a mean |angle| (degrees) below this merge.
+        #[arg(long, default_value_t = RidgeOptions::default().merge_angle.to_degrees())]
+        merge_deg: f64,
+        /// Facets of fewer triangles join a neighbour.
+        #[arg(long, default_value_t = RidgeOptions::default().min_facet)]
+        min_facet: u32,
+        /// A facet boundary is a ridge where its |angle| (degrees, mean over ±2 edges) reaches this.
+        #[arg(long, default_value_t = RidgeOptions::default().ridge_angle.to_degrees())]
+        ridge_deg: f64,
+        /// Longest gap (lattice units) bridged inside a ridge or between two ridge ends.
+        #[arg(long, default_value_t = RidgeOptions::default().max_gap)]
+        max_gap: f64,
+        /// Largest turn (degrees) between a ridge and its bridge or continuation.
+        #[arg(long, default_value_t = RidgeOptions::default().max_turn.to_degrees())]
+        max_turn_deg: f64,
+        /// A ridge line turning by more than this (degrees) is split there.
+        #[arg(long, default_value_t = RidgeOptions::default().kink_angle.to_degrees())]
+        kink_deg: f64,
+        /// Least mean |angle| (degrees) along a bridge between two ridge ends.
+        #[arg(long, default_value_t = RidgeOptions::default().bridge_angle.to_degrees())]
+        bridge_deg: f64,
+        /// Shortest ridge kept (lattice units).
+        #[arg(long, default_value_t = RidgeOptions::default().min_length)]
+        min_length: f64,
+        /// Half-width (lattice units) of the band whose energy is a ridge's.
+        #[arg(long, default_value_t = RidgeOptions::default().band)]
+        band: f64,
     },
     /// Analyse runs: D1, the corrected D2 with the void and wedged volumes, P* per snapshot
     /// (RUN_DIR/analysis/density.csv); the power law D ~ P*^s and α (fits.csv), the whole-range
@@ -173,19 +233,12 @@ enum ExportTarget {
 
 /// The config of the run a state file belongs to (RUN/snapshots/X or RUN/checkpoints/X).
 fn run_config_of(state: &Path) -> Result<PathBuf> {
-    let parent = state.parent().unwrap_or(Path::new("."));
-    let run = match parent.file_name().and_then(|n| n.to_str()) {
-        Some("snapshots" | "checkpoints") => parent.parent().unwrap_or(Path::new(".")),
-        _ => parent,
-    };
-    let cfg = run.join("config.toml");
-    anyhow::ensure!(
-        cfg.exists(),
-        "{}: no --config given and no config.toml of its run in {}",
-        state.display(),
-        run.display()
-    );
-    Ok(cfg)
+    crumple::analysis::state::run_config_of(state).ok_or_else(|| {
+        anyhow::anyhow!(
+            "{}: no --config given and no config.toml of its run beside it (or one level up from snapshots/ or checkpoints/)",
+            state.display()
+        )
+    })
 }
 
 fn write_forces(path: &Path, f: &[crumple::Vec3]) -> Result<()> {
@@ -381,6 +434,55 @@ fn command(command: Command) -> Result<String> {
                     let _ = writeln!(text, "forces -> {}", p.display());
                 }
             }
+        }
+        Command::Ridges {
+            inputs,
+            config,
+            out,
+            step,
+            json,
+            no_d2,
+            no_figures,
+            smooth,
+            depth_deg,
+            merge_deg,
+            min_facet,
+            ridge_deg,
+            max_gap,
+            max_turn_deg,
+            kink_deg,
+            bridge_deg,
+            min_length,
+            band,
+        } => {
+            use crumple::analysis::ridges::report::{ridges, RidgesRequest};
+            let options = RidgeOptions {
+                smooth,
+                depth: depth_deg.to_radians(),
+                merge_angle: merge_deg.to_radians(),
+                min_facet,
+                ridge_angle: ridge_deg.to_radians(),
+                max_gap,
+                max_turn: max_turn_deg.to_radians(),
+                kink_angle: kink_deg.to_radians(),
+                bridge_angle: bridge_deg.to_radians(),
+                min_length,
+                band,
+            };
+            let (t, summaries) = ridges(&RidgesRequest {
+                inputs,
+                config,
+                out,
+                step,
+                options,
+                d2: !no_d2,
+                figures: !no_figures,
+            })?;
+            text = if json {
+                format!("{}\n", serde_json::to_string_pretty(&summaries)?)
+            } else {
+                t
+            };
         }
         Command::Analyze {
             run_dirs,

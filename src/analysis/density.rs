@@ -59,7 +59,7 @@ pub struct DensityOptions {
 
 /// (step, pressure) of every thermo row of a run.
 /// The (step, pressure) columns of `thermo.csv` or `levels.csv`.
-fn step_pressures(path: &Path) -> Result<Vec<(u64, f64)>, AnalysisError> {
+pub fn step_pressures(path: &Path) -> Result<Vec<(u64, f64)>, AnalysisError> {
     let bad = |msg: String| AnalysisError::Input {
         path: path.to_owned(),
         msg,

@@ -105,3 +105,15 @@ impl Analysis {
         &frame.state.x
     }
 }
+
+/// The `config.toml` of the run a state file belongs to (the state in the run directory, or in
+/// its `snapshots/` or `checkpoints/`), if there is one.
+pub fn run_config_of(state: &Path) -> Option<PathBuf> {
+    let parent = state.parent().unwrap_or(Path::new("."));
+    let run = match parent.file_name().and_then(|n| n.to_str()) {
+        Some("snapshots" | "checkpoints") => parent.parent().unwrap_or(Path::new(".")),
+        _ => parent,
+    };
+    let cfg = run.join("config.toml");
+    cfg.exists().then_some(cfg)
+}

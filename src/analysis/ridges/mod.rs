@@ -21,9 +21,12 @@
 
 pub mod energy;
 pub mod fields;
+pub mod figures;
 pub mod merge;
 pub mod mesh;
 pub mod network;
+pub mod report;
+pub mod summary;
 pub mod synthetic;
 pub mod watershed;
 

@@ -1,0 +1,450 @@
+//! `crumple ridges`: the ridge network of states or of every snapshot of runs, written as
+//! tables, a JSON summary, labelled frames for the viewers and figures.
+//!
+//! For one state (in `OUT`, or `OUT/<state name>/` when several are given):
+//! `ridges.csv` (a row per ridge), `vertices.csv`, `ridges.json` (the [`RidgeSummary`]),
+//! `network.vtp` and `network.gsd` (the state with per-bead `facet` and `ridge` labels, −1 off
+//! ridges, and per-bead `e_bend`, `e_stretch`), and the figures of [`super::figures`]. For a run
+//! directory: the same for each state snapshot in `OUT/step_S/`, and `series.csv` with one row
+//! per snapshot (the paper's Figs. 4b,c and 5 against D2) plus its figures.
+
+use super::fields::{Moduli, SheetFields};
+use super::summary::{summarize, Density, RidgeSummary};
+use super::{find_ridges, Dual, Mesh, RidgeNetwork, RidgeOptions};
+use crate::analysis::density::{density_row, snapshot_paths, step_pressures, DensityOptions};
+use crate::analysis::state::{run_config_of, Analysis, Frame};
+use crate::analysis::void::VoidOptions;
+use crate::config::read_resolved;
+use crate::io::frame::{Field, Frame as ViewFrame};
+use anyhow::{Context, Result};
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// What `crumple ridges` was asked.
+#[derive(Debug, Clone)]
+pub struct RidgesRequest {
+    /// State files or run directories.
+    pub inputs: Vec<PathBuf>,
+    /// The model (default: each input's run config).
+    pub config: Option<PathBuf>,
+    pub out: Option<PathBuf>,
+    /// The frame of a dump or GSD file (default: the last).
+    pub step: Option<u64>,
+    pub options: RidgeOptions,
+    /// Compute D2 (the void and wedged volumes, ≈ 1 s per 62k-bead state) when the wall radius
+    /// is known.
+    pub d2: bool,
+    /// Write figures.
+    pub figures: bool,
+}
+
+/// A row of `series.csv`: one snapshot of a run.
+#[derive(Debug, Clone, Serialize)]
+pub struct SeriesRow {
+    pub step: u64,
+    pub r_wall: f64,
+    pub d1: f64,
+    pub d2: f64,
+    pub p_star: f64,
+    pub n_ridges: usize,
+    pub mean_length: f64,
+    pub total_length: f64,
+    pub l0: f64,
+    pub l0_lo: f64,
+    pub l0_hi: f64,
+    pub b: f64,
+    pub n_l0_squared: f64,
+    pub e_per_length: f64,
+    pub gamma: f64,
+    pub gamma_lo: f64,
+    pub gamma_hi: f64,
+    pub e_bend_over_e_stretch: f64,
+    /// Σ over ridges of E_B + E_S.
+    pub e_ridges: f64,
+    /// The sheet's bending + stretching energy.
+    pub e_sheet: f64,
+    /// The wall's work up to this snapshot (thermo.csv `w_wall`, NaN when absent).
+    pub w_wall: f64,
+}
+
+impl SeriesRow {
+    fn of(s: &RidgeSummary, w_wall: f64) -> SeriesRow {
+        let nan = f64::NAN;
+        let est = |e: Option<crate::analysis::fit::Estimate>| {
+            e.map_or((nan, nan, nan), |e| (e.value, e.lo, e.hi))
+        };
+        let (l0, l0_lo, l0_hi) = est(s.l0);
+        let (g, g_lo, g_hi) = est(s.gamma);
+        SeriesRow {
+            step: s.step,
+            r_wall: s.density.r_wall.unwrap_or(nan),
+            d1: s.density.d1.unwrap_or(nan),
+            d2: s.density.d2.unwrap_or(nan),
+            p_star: s.density.p_star.unwrap_or(nan),
+            n_ridges: s.n_ridges,
+            mean_length: s.mean_length,
+            total_length: s.total_length,
+            l0,
+            l0_lo,
+            l0_hi,
+            b: est(s.b).0,
+            n_l0_squared: s.n_l0_squared.unwrap_or(nan),
+            e_per_length: s.e_per_length,
+            gamma: g,
+            gamma_lo: g_lo,
+            gamma_hi: g_hi,
+            e_bend_over_e_stretch: s.e_bend_over_e_stretch,
+            e_ridges: s.e_bend + s.e_stretch,
+            e_sheet: s.e_bend_sheet + s.e_stretch_sheet,
+            w_wall,
+        }
+    }
+}
+
+/// The sheet of an [`Analysis`] as the ridge analysis sees it.
+pub struct Sheet<'a> {
+    pub mesh: Mesh<'a>,
+    pub dual: Dual,
+    pub moduli: Moduli,
+}
+
+impl<'a> Sheet<'a> {
+    pub fn of(an: &'a Analysis) -> Result<Sheet<'a>> {
+        let t = &an.sheet.topology;
+        let mesh = Mesh {
+            flat: &an.sheet.flat,
+            triangles: &t.triangles,
+            hinges: &t.hinges,
+            bonds: &t.bonds,
+        };
+        let dual = Dual::new(&mesh).map_err(|e| anyhow::anyhow!(e))?;
+        Ok(Sheet {
+            mesh,
+            dual,
+            moduli: Moduli {
+                kappa: an.model.bending.kappa,
+                k: an.model.stretching.k,
+            },
+        })
+    }
+}
+
+/// The network and summary of one frame.
+pub struct StateRidges {
+    pub fields: SheetFields,
+    pub network: RidgeNetwork,
+    pub summary: RidgeSummary,
+}
+
+/// The ridge analysis of `frame`; `density` its D1, D2, P* as far as known.
+pub fn analyze_frame(
+    an: &Analysis,
+    sheet: &Sheet,
+    frame: &Frame,
+    density: Density,
+    opts: &RidgeOptions,
+) -> StateRidges {
+    let x = &frame.state.x;
+    let fields = SheetFields::new(&sheet.mesh, x, sheet.moduli, frame.state.theta_p.as_deref());
+    let network = find_ridges(&sheet.mesh, &sheet.dual, &fields, x, opts);
+    let summary = summarize(
+        &frame.path.display().to_string(),
+        frame.state.step,
+        &network,
+        density,
+        opts,
+    );
+    let _ = an;
+    StateRidges {
+        fields,
+        network,
+        summary,
+    }
+}
+
+/// D1, D2 and P* of `frame`: P* from the thermo rows near the step (`pressures`), else the wall
+/// pressure of the state; D2 only with `d2` and a known wall radius.
+pub fn density_of(
+    an: &Analysis,
+    frame: &Frame,
+    pressures: &[(u64, f64)],
+    window: u64,
+    d2: bool,
+) -> Result<Density> {
+    let Some(r) = frame.r_wall else {
+        return Ok(Density::default());
+    };
+    if d2 {
+        let opts = DensityOptions {
+            void: VoidOptions::for_thickness(an.h()),
+            window,
+        };
+        let (row, _) = density_row(an, frame, pressures, &[], &opts, false)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", frame.path.display()))?;
+        return Ok(Density {
+            r_wall: Some(r),
+            d1: Some(row.d1),
+            d2: Some(row.d2),
+            p_star: Some(row.p_star),
+        });
+    }
+    let near: Vec<f64> = pressures
+        .iter()
+        .filter(|(s, _)| s.abs_diff(frame.state.step) <= window)
+        .map(|&(_, p)| p)
+        .collect();
+    let p = if near.is_empty() {
+        an.model_at(frame, None).wall.pressure(&frame.state.x)
+    } else {
+        near.iter().sum::<f64>() / near.len() as f64
+    };
+    Ok(Density {
+        r_wall: Some(r),
+        d1: Some(an.d1(r)),
+        d2: None,
+        p_star: Some(an.p_star(p)),
+    })
+}
+
+fn write_csv<T: Serialize>(path: &Path, rows: &[T]) -> Result<()> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for r in rows {
+        w.serialize(r)?;
+    }
+    let bytes = w.into_inner().map_err(|e| anyhow::anyhow!("{e}"))?;
+    crate::io::write_atomic(path, &bytes)
+        .with_context(|| format!("cannot write {}", path.display()))
+}
+
+#[derive(Serialize)]
+struct RidgeRow {
+    id: usize,
+    length: f64,
+    length_3d: f64,
+    e_bend: f64,
+    e_stretch: f64,
+    mean_angle_deg: f64,
+    max_angle_deg: f64,
+    n_hinges: usize,
+    vertex_a: usize,
+    vertex_b: usize,
+}
+
+/// Writes the tables, summary, labelled frames and figures of one state into `dir`.
+pub fn write_state(
+    dir: &Path,
+    an: &Analysis,
+    sheet: &Sheet,
+    frame: &Frame,
+    r: &StateRidges,
+    figures: bool,
+) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let rows: Vec<RidgeRow> = r
+        .network
+        .ridges
+        .iter()
+        .map(|g| RidgeRow {
+            id: g.id,
+            length: g.length,
+            length_3d: g.length_3d,
+            e_bend: g.e_bend,
+            e_stretch: g.e_stretch,
+            mean_angle_deg: g.mean_angle_deg,
+            max_angle_deg: g.max_angle_deg,
+            n_hinges: g.hinges.len(),
+            vertex_a: g.vertex_a,
+            vertex_b: g.vertex_b,
+        })
+        .collect();
+    write_csv(&dir.join("ridges.csv"), &rows)?;
+    write_csv(&dir.join("vertices.csv"), &r.network.vertices)?;
+    let json = serde_json::to_string_pretty(&r.summary)?;
+    let path = dir.join("ridges.json");
+    crate::io::write_atomic(&path, json.as_bytes())
+        .with_context(|| format!("cannot write {}", path.display()))?;
+
+    let (facet, ridge) = r.network.bead_labels(&sheet.mesh, &sheet.dual);
+    let (eb, es) = r.fields.bead_energies(&sheet.mesh);
+    let bead_fields = [
+        Field::new("facet", facet),
+        Field::new("ridge", ridge),
+        Field::new("e_bend", eb),
+        Field::new("e_stretch", es),
+    ];
+    let tri_fields = [Field::new(
+        "facet",
+        r.network.facet.iter().map(|&f| f as f64).collect(),
+    )];
+    let t = &an.sheet.topology;
+    let view = ViewFrame {
+        step: frame.state.step,
+        time: 0.0,
+        r_wall: frame
+            .r_wall
+            .unwrap_or_else(|| frame.state.x.iter().map(|p| p.length()).fold(1.0, f64::max)),
+        positions: &frame.state.x,
+        bonds: &t.bonds,
+        triangles: &t.triangles,
+        bead_fields: &bead_fields,
+        triangle_fields: &tri_fields,
+    };
+    let vtp = dir.join("network.vtp");
+    crate::io::vtk::write_vtp(&vtp, &view)
+        .with_context(|| format!("cannot write {}", vtp.display()))?;
+    let gsd = dir.join("network.gsd");
+    let tmp = dir.join(".network.gsd.tmp");
+    let _ = std::fs::remove_file(&tmp);
+    let mut w = crate::io::gsd::GsdWriter::create(&tmp)?;
+    w.write_frame(&view)?;
+    drop(w);
+    std::fs::rename(&tmp, &gsd).with_context(|| format!("cannot write {}", gsd.display()))?;
+    if figures {
+        super::figures::state_figures(dir, sheet, frame, r)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", dir.display()))?;
+    }
+    Ok(())
+}
+
+fn summary_line(s: &RidgeSummary) -> String {
+    let est = |e: Option<crate::analysis::fit::Estimate>, d: usize| {
+        e.map_or("-".to_string(), |e| {
+            format!("{:.d$} [{:.d$}, {:.d$}]", e.value, e.lo, e.hi)
+        })
+    };
+    format!(
+        "step {}: {} ridges, mean length {:.2}, l0 {}, B {}, gamma {}, E_B/E_S {:.3}, eps {:.4}, D1 {}, D2 {}, P* {}",
+        s.step,
+        s.n_ridges,
+        s.mean_length,
+        est(s.l0, 2),
+        est(s.b, 3),
+        est(s.gamma, 3),
+        s.e_bend_over_e_stretch,
+        s.e_per_length,
+        s.density.d1.map_or("-".into(), |v| format!("{v:.4}")),
+        s.density.d2.map_or("-".into(), |v| format!("{v:.4}")),
+        s.density.p_star.map_or("-".into(), |v| format!("{v:.4e}")),
+    )
+}
+
+/// The wall's work at each thermo row (step, w_wall), empty when the column is missing.
+fn wall_work(thermo: &Path) -> Vec<(u64, f64)> {
+    let Ok(t) = crate::analysis::work::Table::read(thermo) else {
+        return Vec::new();
+    };
+    match (t.column("step"), t.column("w_wall")) {
+        (Ok(s), Ok(w)) => s.into_iter().map(|s| s as u64).zip(w).collect(),
+        _ => Vec::new(),
+    }
+}
+
+/// Runs `crumple ridges`; returns the text to print and every state's summary.
+pub fn ridges(req: &RidgesRequest) -> Result<(String, Vec<RidgeSummary>)> {
+    req.options
+        .check()
+        .map_err(|e| anyhow::anyhow!("ridge options: {e}"))?;
+    anyhow::ensure!(!req.inputs.is_empty(), "no state or run directory given");
+    let mut text = String::new();
+    let mut all = Vec::new();
+    let several = req.inputs.len() > 1;
+    for input in &req.inputs {
+        if input.is_dir() {
+            let cfg_path = match &req.config {
+                Some(c) => c.clone(),
+                None => input.join("config.toml"),
+            };
+            let cfg = read_resolved(&cfg_path)?;
+            let an = Analysis::new(&cfg)?;
+            let sheet = Sheet::of(&an)?;
+            let out = match &req.out {
+                Some(o) if several => o.join(input.file_name().unwrap_or_default()),
+                Some(o) => o.clone(),
+                None => input.join("analysis").join("ridges"),
+            };
+            let thermo = input.join("thermo.csv");
+            let pressures = if thermo.exists() {
+                step_pressures(&thermo)?
+            } else {
+                Vec::new()
+            };
+            let work = wall_work(&thermo);
+            let window = cfg.output.thermo_every.unwrap_or(1000);
+            let mut series = Vec::new();
+            let mut summaries = Vec::new();
+            for p in snapshot_paths(input)? {
+                let frame = an.load(&p, None, true)?;
+                let density = density_of(&an, &frame, &pressures, window, req.d2)?;
+                let r = analyze_frame(&an, &sheet, &frame, density, &req.options);
+                let dir = out.join(format!("step_{:012}", frame.state.step));
+                write_state(&dir, &an, &sheet, &frame, &r, req.figures)?;
+                let w = work
+                    .iter()
+                    .min_by_key(|(s, _)| s.abs_diff(frame.state.step))
+                    .filter(|(s, _)| s.abs_diff(frame.state.step) <= window)
+                    .map_or(f64::NAN, |&(_, w)| w);
+                let _ = writeln!(text, "{}", summary_line(&r.summary));
+                series.push(SeriesRow::of(&r.summary, w));
+                summaries.push(r.summary);
+            }
+            write_csv(&out.join("series.csv"), &series)?;
+            if req.figures {
+                super::figures::series_figures(&out, &series)
+                    .map_err(|e| anyhow::anyhow!("{}: {e}", out.display()))?;
+            }
+            let _ = writeln!(
+                text,
+                "{}: {} snapshots -> {}",
+                input.display(),
+                series.len(),
+                out.join("series.csv").display()
+            );
+            all.extend(summaries);
+        } else {
+            let cfg_path = match &req.config {
+                Some(c) => c.clone(),
+                None => run_config_of(input).ok_or_else(|| anyhow::anyhow!("{}: no --config given and no config.toml of its run beside it (or one level up from snapshots/ or checkpoints/)", input.display()))?,
+            };
+            let cfg = read_resolved(&cfg_path)?;
+            let an = Analysis::new(&cfg)?;
+            let sheet = Sheet::of(&an)?;
+            let frame = an.load(input, req.step, false)?;
+            let run_dir = cfg_path.parent().unwrap_or(Path::new("."));
+            let thermo = run_dir.join("thermo.csv");
+            let pressures = if req.config.is_none() && thermo.exists() {
+                step_pressures(&thermo)?
+            } else {
+                Vec::new()
+            };
+            let density = density_of(
+                &an,
+                &frame,
+                &pressures,
+                cfg.output.thermo_every.unwrap_or(1000),
+                req.d2,
+            )?;
+            let r = analyze_frame(&an, &sheet, &frame, density, &req.options);
+            let stem = input
+                .file_stem()
+                .and_then(|s| s.to_str())
+                .unwrap_or("state")
+                .to_string();
+            let out = match &req.out {
+                Some(o) if several => o.join(&stem),
+                Some(o) => o.clone(),
+                None => input.with_file_name(format!("{stem}.ridges")),
+            };
+            write_state(&out, &an, &sheet, &frame, &r, req.figures)?;
+            let _ = writeln!(
+                text,
+                "{}: {} -> {}",
+                input.display(),
+                summary_line(&r.summary),
+                out.display()
+            );
+            all.push(r.summary);
+        }
+    }
+    Ok((text, all))
+}
