@@ -281,8 +281,7 @@ fn cli_on_a_gsd_frame_from_elsewhere() {
             gsd.to_str().unwrap(),
             "--config",
             cfg.to_str().unwrap(),
-            "--band",
-            "-1",
+            "--band=-1",
         ])
         .output()
         .unwrap();
