@@ -1,8 +1,9 @@
 //! One figure of each kind added to `crumple::analysis::plot`, drawn from made-up data so a reader
 //! can look at them: `cargo run --release --example plot_gallery -- OUTDIR`.
 //!
-//! - `network_disc`: 4000 random chords of a unit disc over a grid of "beads", coloured by
-//!   length (log colour scale);
+//! - `network_disc`: 1200 random short ridges on a disc of radius 20 over a grid of "beads",
+//!   coloured by length (log colour scale);
+//! - `network_chords`: 5000 chords of the disc, linear colour scale (timed);
 //! - `network_empty`: an empty network (axes and colour bar only);
 //! - `panel_errorbars`: a linear panel of means with error bars and a fitted line;
 //! - `loglog_errorbars`: a log–log panel with error bars;
@@ -36,42 +37,79 @@ fn main() -> Result<(), String> {
     std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
     let mut rng = Lcg(0x9E37_79B9_7F4A_7C15);
 
-    // A disc of radius 20 with random chords, coloured by length; beads on a square grid.
+    // The reference disc of radius 20: random short "ridges" (three-point polylines, bent a
+    // little) coloured by length on a log scale, over a square grid of "beads".
     let r = 20.0;
-    let chords: Vec<Polyline> = (0..4000)
-        .map(|_| {
-            let (a, b) = (rng.next() * std::f64::consts::TAU, rng.next() * std::f64::consts::TAU);
-            let (p, q) = ((r * a.cos(), r * a.sin()), (r * b.cos(), r * b.sin()));
-            // Three points: a midpoint bent a little, as a ridge would be.
-            let m = (
-                0.5 * (p.0 + q.0) + rng.next() - 0.5,
-                0.5 * (p.1 + q.1) + rng.next() - 0.5,
-            );
-            let len = ((p.0 - q.0).powi(2) + (p.1 - q.1).powi(2)).sqrt();
-            Polyline {
-                points: vec![p, m, q],
-                value: len.max(0.05),
-            }
-        })
-        .collect();
-    let beads: Vec<(f64, f64)> = (-20..=20)
-        .flat_map(|i| (-20..=20).map(move |j| (i as f64, j as f64)))
+    let mut ridges = Vec::new();
+    while ridges.len() < 1200 {
+        let (x, y) = (r * (2.0 * rng.next() - 1.0), r * (2.0 * rng.next() - 1.0));
+        let (a, len) = (
+            rng.next() * std::f64::consts::TAU,
+            0.5 * 40f64.powf(rng.next()),
+        );
+        let q = (x + len * a.cos(), y + len * a.sin());
+        if x * x + y * y > r * r || q.0 * q.0 + q.1 * q.1 > r * r {
+            continue;
+        }
+        let bend = 0.15 * len * (rng.next() - 0.5);
+        let m = (
+            0.5 * (x + q.0) - bend * a.sin(),
+            0.5 * (y + q.1) + bend * a.cos(),
+        );
+        ridges.push(Polyline {
+            points: vec![(x, y), m, q],
+            value: len,
+        });
+    }
+    let beads: Vec<(f64, f64)> = (-40..=40)
+        .flat_map(|i| (-40..=40).map(move |j| (0.5 * i as f64, 0.5 * j as f64)))
         .filter(|(x, y)| x * x + y * y <= r * r)
         .collect();
-    let t = Instant::now();
     write_network(
         &out.join("network_disc"),
         &Network {
-            title: "4000 random chords of the reference disc",
+            title: "1200 random ridges on the reference disc",
+            x_label: "x",
+            y_label: "y",
+            polylines: &ridges,
+            background: &beads,
+            color_label: "ridge length",
+            log_color: true,
+        },
+    )?;
+    // Timing: 5000 chords of the disc, linear colour scale.
+    let chords: Vec<Polyline> = (0..5000)
+        .map(|_| {
+            let (a, b) = (
+                rng.next() * std::f64::consts::TAU,
+                rng.next() * std::f64::consts::TAU,
+            );
+            let (p, q) = ((r * a.cos(), r * a.sin()), (r * b.cos(), r * b.sin()));
+            let len = ((p.0 - q.0).powi(2) + (p.1 - q.1).powi(2)).sqrt();
+            Polyline {
+                points: vec![p, q],
+                value: len,
+            }
+        })
+        .collect();
+    let t = Instant::now();
+    write_network(
+        &out.join("network_chords"),
+        &Network {
+            title: "5000 chords",
             x_label: "x",
             y_label: "y",
             polylines: &chords,
             background: &beads,
             color_label: "chord length",
-            log_color: true,
+            log_color: false,
         },
     )?;
-    println!("network_disc: {:.3} s (PNG + SVG)", t.elapsed().as_secs_f64());
+    println!(
+        "network_chords (5000 polylines, {} beads): {:.3} s for PNG + SVG",
+        beads.len(),
+        t.elapsed().as_secs_f64()
+    );
     write_network(
         &out.join("network_empty"),
         &Network {
@@ -94,7 +132,12 @@ fn main() -> Result<(), String> {
     let sd: Vec<f64> = (0..8).map(|_| 0.03 + 0.05 * rng.next()).collect();
     let gamma = [
         Series::new("mean over 5 seeds", mean.clone(), Style::Points, 0).with_y_spread(&sd),
-        Series::new("fit 0.6 x − 0.3", vec![(1.2, 0.42), (2.95, 1.47)], Style::Dashed, 1),
+        Series::new(
+            "fit 0.6 x − 0.3",
+            vec![(1.2, 0.42), (2.95, 1.47)],
+            Style::Dashed,
+            1,
+        ),
     ];
     write_panel(
         &out.join("panel_errorbars"),
@@ -108,7 +151,9 @@ fn main() -> Result<(), String> {
             ..Default::default()
         },
     )?;
-    let pts: Vec<(f64, f64)> = (0..10).map(|k| (1.5f64.powi(k), 2.0 * 1.5f64.powf(0.7 * k as f64))).collect();
+    let pts: Vec<(f64, f64)> = (0..10)
+        .map(|k| (1.5f64.powi(k), 2.0 * 1.5f64.powf(0.7 * k as f64)))
+        .collect();
     let rel: Vec<(f64, f64)> = pts.iter().map(|&(_, y)| (y / 1.3, y * 1.3)).collect();
     write_loglog(
         &out.join("loglog_errorbars"),
@@ -116,9 +161,7 @@ fn main() -> Result<(), String> {
             title: "log–log with error bars",
             x_label: "R",
             y_label: "W",
-            series: &[
-                Series::new("data ×/÷ 1.3", pts, Style::Triangles, 3).with_y_err(rel),
-            ],
+            series: &[Series::new("data ×/÷ 1.3", pts, Style::Triangles, 3).with_y_err(rel)],
             vlines: &[],
             legend: Legend::UpperLeft,
         },

@@ -244,21 +244,36 @@ mod tests {
         let err: Vec<(f64, f64)> = pts.iter().map(|&(_, y)| (0.5 * y, 2.0 * y)).collect();
         let plain = [Series::new("mean", pts.clone(), Style::Points, 0)];
         let mut bars = [Series::new("mean", pts.clone(), Style::Points, 0).with_y_err(err)];
-        let fig = |s| LogLog {
-            title: "bars",
-            x_label: "x",
-            y_label: "y",
-            series: s,
-            vlines: &[],
-            legend: Legend::UpperLeft,
-        };
+        fn fig(s: &[Series]) -> LogLog<'_> {
+            LogLog {
+                title: "bars",
+                x_label: "x",
+                y_label: "y",
+                series: s,
+                vlines: &[],
+                legend: Legend::UpperLeft,
+            }
+        }
         let (a, b) = (dir.path().join("plain"), dir.path().join("bars"));
         write_loglog(&a, &fig(&plain)).unwrap();
         write_loglog(&b, &fig(&bars)).unwrap();
-        assert_eq!(super::super::tests::png_size(&b.with_extension("png")), (1200, 850));
+        assert_eq!(
+            super::super::tests::png_size(&b.with_extension("png")),
+            (1200, 850)
+        );
         // The bars (a line and two caps each) are in the SVG: more paths than without.
-        let count = |p: &Path| super::super::tests::svg_text(&p.with_extension("svg")).matches("<polyline").count();
-        assert!(count(&b) >= count(&a) + 7 * 3, "{} vs {}", count(&b), count(&a));
+        let svg = |p: &Path| super::super::tests::svg_text(&p.with_extension("svg"));
+        let count = |p: &Path| svg(p).matches("<polyline").count();
+        assert!(
+            count(&b) >= count(&a) + 7 * 3,
+            "{} vs {}",
+            count(&b),
+            count(&a)
+        );
+        // The bars reach 98 and 0.5: ticks at 100 and 0.5 only with them (the data: 1 … 49).
+        use super::super::tests::has_text;
+        assert!(has_text(&svg(&b), "100") && has_text(&svg(&b), "0.5"));
+        assert!(!has_text(&svg(&a), "100") && !has_text(&svg(&a), "0.5"));
         // A lower end ≤ 0 (clipped to the axis) or a non-finite end (left out) is no error.
         bars[0].y_err[0] = (-1.0, 2.0);
         bars[0].y_err[1] = (f64::NAN, 2.0);

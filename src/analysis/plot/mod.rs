@@ -171,6 +171,12 @@ fn drawing_err<E: std::error::Error + Send + Sync>(e: DrawingAreaErrorKind<E>) -
 /// else powers of ten, thinned to at most 10 (plotters' own log ticks are powers of ten only,
 /// so a range narrower than a decade, as densities often are, would get no label).
 fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    log_ticks_spaced(lo, hi, 0.0)
+}
+
+/// [`log_ticks`] with neighbouring ticks at least `min_gap` decades apart (a set of m that
+/// crowds is passed over, powers of ten are thinned further); `min_gap` = 0: [`log_ticks`].
+fn log_ticks_spaced(lo: f64, hi: f64, min_gap: f64) -> Vec<f64> {
     let (k0, k1) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
     let pick = |ms: &[f64]| -> Vec<f64> {
         (k0..=k1)
@@ -178,17 +184,18 @@ fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
             .filter(|v| *v >= lo && *v <= hi)
             .collect()
     };
+    let spaced = |t: &[f64]| t.windows(2).all(|w| (w[1] / w[0]).log10() >= min_gap);
     for ms in [
         &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0][..],
         &[1.0, 2.0, 5.0],
     ] {
         let t = pick(ms);
-        if t.len() <= 12 && t.len() >= 2 {
+        if t.len() <= 12 && t.len() >= 2 && spaced(&t) {
             return t;
         }
     }
     let t = pick(&[1.0]);
-    let every = t.len().div_ceil(10).max(1);
+    let every = t.len().div_ceil(10).max(1).max(min_gap.ceil() as usize);
     t.into_iter().step_by(every).collect()
 }
 
@@ -275,10 +282,12 @@ impl Axis {
         }
     }
 
-    /// Tick positions in chart coordinates.
-    fn ticks(self) -> Vec<f64> {
+    /// Tick positions in chart coordinates, on a log axis at least `min_frac` of the axis
+    /// apart (a label's size over the axis' length in pixels).
+    fn ticks(self, min_frac: f64) -> Vec<f64> {
         if self.log {
-            log_ticks(self.lo, self.hi)
+            let decades = (self.hi / self.lo).log10();
+            log_ticks_spaced(self.lo, self.hi, min_frac * decades)
                 .into_iter()
                 .map(f64::log10)
                 .collect()
@@ -338,12 +347,7 @@ fn clip_polyline(points: &[(f64, f64)], [x0, x1, y0, y1]: [f64; 4]) -> Vec<Vec<(
         let (dx, dy) = (bx - ax, by - ay);
         let (mut t0, mut t1) = (0.0f64, 1.0f64);
         let mut inside = true;
-        for (p, q) in [
-            (-dx, ax - x0),
-            (dx, x1 - ax),
-            (-dy, ay - y0),
-            (dy, y1 - ay),
-        ] {
+        for (p, q) in [(-dx, ax - x0), (dx, x1 - ax), (-dy, ay - y0), (dy, y1 - ay)] {
             if p == 0.0 {
                 if q < 0.0 {
                     inside = false;
@@ -435,7 +439,11 @@ where
             vec![pts.clone()]
         };
         let no_run = Vec::new();
-        for (k, run) in runs.iter().chain(runs.is_empty().then_some(&no_run)).enumerate() {
+        for (k, run) in runs
+            .iter()
+            .chain(runs.is_empty().then_some(&no_run))
+            .enumerate()
+        {
             let ann = if dashed {
                 chart
                     .draw_series(DashedLineSeries::new(run.iter().copied(), 10, 6, line))
@@ -636,6 +644,12 @@ mod tests {
         s
     }
 
+    /// Whether the SVG has a text element reading exactly `t` (plotters writes the text on a
+    /// line of its own).
+    pub(super) fn has_text(svg: &str, t: &str) -> bool {
+        svg.contains(&format!("\n{t}\n</text>"))
+    }
+
     #[test]
     fn ticks_and_labels() {
         let t = log_ticks(0.25, 0.65);
@@ -645,6 +659,11 @@ mod tests {
         }
         let wide = log_ticks(1e-12, 1.0);
         assert!(wide.len() <= 10 && wide.len() >= 5, "{wide:?}");
+        // Spaced: 0.08, 0.09, 0.1 … crowd at 0.1 decade apart; 1, 2, 5 do not.
+        assert_eq!(log_ticks_spaced(0.075, 0.66, 0.0).len(), 8);
+        let t = log_ticks_spaced(0.075, 0.66, 0.1);
+        assert_eq!(t.len(), 3, "{t:?}");
+        assert_eq!(log_ticks_spaced(1e-12, 1.0, 3.0).len(), 5);
         assert_eq!(tick_label(0.5), "0.5");
         assert_eq!(tick_label(200.0), "200");
         assert_eq!(tick_label(2e-4), "2e-4");
@@ -658,7 +677,13 @@ mod tests {
         let t = linear_ticks(-0.13, 1.07);
         let labels: Vec<String> = t.iter().map(|v| tick_label(*v)).collect();
         assert_eq!(labels, ["0", "0.2", "0.4", "0.6", "0.8", "1"], "{t:?}");
-        for (lo, hi) in [(0.0, 1.0), (3.0, 3.001), (-250.0, 17.0), (1e-6, 7e-6), (12.0, 97.0)] {
+        for (lo, hi) in [
+            (0.0, 1.0),
+            (3.0, 3.001),
+            (-250.0, 17.0),
+            (1e-6, 7e-6),
+            (12.0, 97.0),
+        ] {
             let t = linear_ticks(lo, hi);
             assert!((3..=7).contains(&t.len()), "{lo}..{hi}: {t:?}");
             assert!(t.iter().all(|v| *v >= lo - 1e-12 && *v <= hi + 1e-12));
@@ -673,7 +698,15 @@ mod tests {
         let b = [0.0, 1.0, 0.0, 1.0];
         // Inside: unchanged.
         let pts = [(0.1, 0.1), (0.5, 0.9), (0.9, 0.2)];
-        assert_eq!(clip_polyline(&pts, b), vec![pts.to_vec()]);
+        let runs = clip_polyline(&pts, b);
+        assert_eq!(runs.len(), 1);
+        for (p, q) in runs[0].iter().zip(&pts) {
+            assert!(
+                (p.0 - q.0).abs() < 1e-12 && (p.1 - q.1).abs() < 1e-12,
+                "{runs:?}"
+            );
+        }
+        assert_eq!(runs[0].len(), 3);
         // Out and back in: two pieces, cut at x = 1.
         let runs = clip_polyline(&[(0.5, 0.5), (1.5, 0.5), (0.5, 0.25)], b);
         assert_eq!(runs.len(), 2, "{runs:?}");

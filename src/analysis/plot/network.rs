@@ -3,7 +3,8 @@
 //! a value through a viridis-like map, with a colour bar.
 
 use super::{
-    draw_mesh, drawing_err, extent, keyed, Keyed, linear_ticks, log_ticks, tick_label, write_stem, Figure,
+    draw_mesh, drawing_err, extent, keyed, linear_ticks, log_ticks, tick_label, write_stem, Figure,
+    Keyed,
 };
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -244,8 +245,7 @@ impl Figure for NetworkFigure<'_, '_> {
     }
 }
 
-type Chart<'a, DB> =
-    ChartContext<'a, DB, Cartesian2d<Keyed, Keyed>>;
+type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<Keyed, Keyed>>;
 
 fn chart_on<'a, DB: DrawingBackend>(
     area: &'a DrawingArea<DB, Shift>,
@@ -259,7 +259,10 @@ fn chart_on<'a, DB: DrawingBackend>(
         .margin_right(COLOR_BAR)
         .x_label_area_size(X_AREA)
         .y_label_area_size(Y_AREA)
-        .build_cartesian_2d(keyed(x, linear_ticks(x.0, x.1)), keyed(y, linear_ticks(y.0, y.1)))
+        .build_cartesian_2d(
+            keyed(x, linear_ticks(x.0, x.1)),
+            keyed(y, linear_ticks(y.0, y.1)),
+        )
         .map_err(drawing_err::<DB::ErrorType>)
 }
 
@@ -283,7 +286,12 @@ fn draw_network<DB: DrawingBackend>(
     let (xr, yr) = chart_on(&body, (0.0, 1.0), (0.0, 1.0))?
         .plotting_area()
         .get_pixel_range();
-    let frame = equal_aspect_frame(prep.bbox.0, prep.bbox.1, (xr.start, xr.end), (yr.start, yr.end));
+    let frame = equal_aspect_frame(
+        prep.bbox.0,
+        prep.bbox.1,
+        (xr.start, xr.end),
+        (yr.start, yr.end),
+    );
     let mut chart = chart_on(&body, frame.x, frame.y)?;
     let fmt = |v: &f64| tick_label(*v);
     draw_mesh(&mut chart, fig.x_label, fig.y_label, &fmt, &fmt, false)?;
@@ -331,8 +339,11 @@ fn draw_color_bar<DB: DrawingBackend>(
         ))
         .map_err(err)?;
     }
-    root.draw(&Rectangle::new([(x0, top), (x1, bottom)], BLACK.stroke_width(1)))
-        .map_err(err)?;
+    root.draw(&Rectangle::new(
+        [(x0, top), (x1, bottom)],
+        BLACK.stroke_width(1),
+    ))
+    .map_err(err)?;
     let font = ("sans-serif", 20).into_text_style(root);
     let text = font.pos(Pos::new(HPos::Left, VPos::Center));
     let mut widest = 0;
@@ -358,8 +369,8 @@ fn draw_color_bar<DB: DrawingBackend>(
 
 #[cfg(test)]
 mod tests {
-    use super::super::tests::{png_size, svg_text};
     use super::super::register;
+    use super::super::tests::{has_text, png_size, svg_text};
     use super::*;
 
     fn luminance((r, g, b): (u8, u8, u8)) -> f64 {
@@ -368,9 +379,23 @@ mod tests {
 
     #[test]
     fn the_color_map_is_monotone_and_clamps() {
-        let lum: Vec<f64> = (0..=1000).map(|k| luminance(viridis(k as f64 / 1000.0))).collect();
-        assert!(lum.windows(2).all(|w| w[1] >= w[0]), "lightness not monotone");
-        assert!(lum[1000] - lum[0] > 150.0);
+        // Lighter with t: strictly at steps of 0.01, and at fine steps up to the rounding of a
+        // channel to a byte.
+        let lum: Vec<f64> = (0..=100)
+            .map(|k| luminance(viridis(k as f64 / 100.0)))
+            .collect();
+        assert!(
+            lum.windows(2).all(|w| w[1] > w[0]),
+            "lightness not monotone"
+        );
+        assert!(lum[100] - lum[0] > 150.0);
+        let fine: Vec<f64> = (0..=5000)
+            .map(|k| luminance(viridis(k as f64 / 5000.0)))
+            .collect();
+        assert!(
+            fine.windows(2).all(|w| w[1] > w[0] - 0.75),
+            "lightness not monotone"
+        );
         assert_eq!(viridis(-3.0), viridis(0.0));
         assert_eq!(viridis(7.0), viridis(1.0));
         assert_eq!(viridis(f64::NAN), viridis(0.0));
@@ -425,7 +450,7 @@ mod tests {
         register().unwrap();
         let circle = Polyline {
             points: (0..=200)
-                .map(|k| (k as f64 * std::f64::consts::TAU / 200.0))
+                .map(|k| k as f64 * std::f64::consts::TAU / 200.0)
                 .map(|t| (t.cos(), t.sin()))
                 .collect(),
             value: 1.0,
@@ -466,15 +491,17 @@ mod tests {
         let (cx, cy) = frame.to_pixel((0.0, 0.0));
         assert!((0.5 * (x0 + x1) as f64 - cx).abs() <= 2.0);
         assert!((0.5 * (y0 + y1) as f64 - cy).abs() <= 2.0);
-        // Line width ~2 px: the top of the circle is at most 3 rows thick at its centre column.
+        // Line width ~2 px: the centre column crosses the circle twice, 1-4 rows each.
         let thick = (frame.py.0..frame.py.1)
             .filter(|&y| {
                 let i = ((y as u32 * w + cx.round() as u32) * 3) as usize;
-                buf[i].max(buf[i + 1]).max(buf[i + 2]) - buf[i].min(buf[i + 1]).min(buf[i + 2])
-                    > 40
+                buf[i].max(buf[i + 1]).max(buf[i + 2]) - buf[i].min(buf[i + 1]).min(buf[i + 2]) > 40
             })
             .count();
-        assert!((2..=8).contains(&thick), "{thick} coloured rows at the centre column");
+        assert!(
+            (2..=8).contains(&thick),
+            "{thick} coloured rows at the centre column"
+        );
     }
 
     #[test]
@@ -482,7 +509,13 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let lines = vec![
             Polyline {
-                points: vec![(0.0, 0.0), (1.0, 1.0), (f64::NAN, 2.0), (2.0, 0.0), (3.0, 1.0)],
+                points: vec![
+                    (0.0, 0.0),
+                    (1.0, 1.0),
+                    (f64::NAN, 2.0),
+                    (2.0, 0.0),
+                    (3.0, 1.0),
+                ],
                 value: 2.0,
             },
             Polyline {
@@ -523,7 +556,7 @@ mod tests {
         assert!(prep.bbox.0 .1 < 10.0, "{:?}", prep.bbox);
         assert_eq!(prep.order, [1, 0, 4]);
         let svg = svg_text(&stem.with_extension("svg"));
-        assert!(svg.contains(">E<") || svg.contains("E</text>"));
+        assert!(has_text(&svg, "E"), "no colour bar label");
         // An empty network still draws its axes (ticks of the default range −1 … 1).
         let empty = Network {
             polylines: &[],
@@ -532,7 +565,10 @@ mod tests {
         };
         write_network(&stem, &empty).unwrap();
         let svg = svg_text(&stem.with_extension("svg"));
-        assert!(svg.contains(">0.5<") && svg.contains(">-0.5<"), "no axis ticks");
+        assert!(
+            has_text(&svg, "0.5") && has_text(&svg, "-0.5"),
+            "no axis ticks"
+        );
         assert!(png_size(&stem.with_extension("png")).1 > 400);
     }
 }

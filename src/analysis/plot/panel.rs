@@ -135,7 +135,8 @@ fn panel_axes(p: &Panel) -> Result<MaybeAxes, String> {
         log: p.y_log,
         ..probe_x
     };
-    let drawn = |&(x, y): &(f64, f64)| probe_x.to_chart(x).is_some() && probe_y.to_chart(y).is_some();
+    let drawn =
+        |&(x, y): &(f64, f64)| probe_x.to_chart(x).is_some() && probe_y.to_chart(y).is_some();
     let xs = p
         .series
         .iter()
@@ -167,7 +168,11 @@ fn panel_axes(p: &Panel) -> Result<MaybeAxes, String> {
 
 /// Applies the grid's sharing (each group's range the union of its members') and checks that
 /// every panel has both axes.
-fn resolve(panels: &[Panel], axes: Vec<MaybeAxes>, grid: &Grid) -> Result<Vec<(Axis, Axis)>, String> {
+fn resolve(
+    panels: &[Panel],
+    axes: Vec<MaybeAxes>,
+    grid: &Grid,
+) -> Result<Vec<(Axis, Axis)>, String> {
     let columns = grid.columns.max(1);
     let group = |share: Share, k: usize| match share {
         Share::None => k,
@@ -181,7 +186,9 @@ fn resolve(panels: &[Panel], axes: Vec<MaybeAxes>, grid: &Grid) -> Result<Vec<(A
             return Ok(out);
         }
         for g in 0..panels.len() {
-            let members: Vec<usize> = (0..panels.len()).filter(|&k| group(share, k) == g).collect();
+            let members: Vec<usize> = (0..panels.len())
+                .filter(|&k| group(share, k) == g)
+                .collect();
             let mut union: Option<Axis> = None;
             for &k in &members {
                 if let Some(a) = out[k] {
@@ -251,12 +258,20 @@ fn draw_panel<DB: DrawingBackend>(
     let err = drawing_err::<DB::ErrorType>;
     let (x0, x1) = xa.chart_range();
     let (y0, y1) = ya.chart_range();
+    // Log ticks no closer than a label's width (x) or height (y), the plot's size estimated
+    // from the area's less the margins, label areas and caption.
+    let (w, h) = area.dim_in_pixel();
+    let x_frac = 60.0 / (w as f64 - 140.0).max(100.0);
+    let y_frac = 26.0 / (h as f64 - 150.0).max(100.0);
     let mut chart = ChartBuilder::on(area)
         .caption(p.title, ("sans-serif", 28))
         .margin(20)
         .x_label_area_size(70)
         .y_label_area_size(100)
-        .build_cartesian_2d(keyed((x0, x1), xa.ticks()), keyed((y0, y1), ya.ticks()))
+        .build_cartesian_2d(
+            keyed((x0, x1), xa.ticks(x_frac)),
+            keyed((y0, y1), ya.ticks(y_frac)),
+        )
         .map_err(err)?;
     let x_fmt = |t: &f64| tick_label(xa.to_data(*t));
     let y_fmt = |t: &f64| tick_label(ya.to_data(*t));
@@ -290,6 +305,7 @@ fn draw_panel<DB: DrawingBackend>(
             .background_style(WHITE.mix(0.9))
             .border_style(BLACK)
             .label_font(("sans-serif", 18))
+            .legend_area_size(40)
             .position(p.legend.position())
             .draw()
             .map_err(err)?;
@@ -299,7 +315,7 @@ fn draw_panel<DB: DrawingBackend>(
 
 #[cfg(test)]
 mod tests {
-    use super::super::tests::{png_size, svg_text};
+    use super::super::tests::{has_text, png_size, svg_text};
     use super::super::Style;
     use super::*;
 
@@ -310,7 +326,12 @@ mod tests {
             Series::new("mean over seeds", pts.clone(), Style::Points, 0).with_y_spread(&spread),
             Series::new("fit", vec![(0.0, 1.0), (0.9, 10.0)], Style::Dashed, 1),
             // Not finite: left out.
-            Series::new("", vec![(f64::NAN, 1.0), (0.5, f64::INFINITY)], Style::Triangles, 2),
+            Series::new(
+                "",
+                vec![(f64::NAN, 1.0), (0.5, f64::INFINITY)],
+                Style::Triangles,
+                2,
+            ),
         ]
     }
 
@@ -333,7 +354,10 @@ mod tests {
         let svg = svg_text(&stem.with_extension("svg"));
         assert!(svg.contains("mean over seeds") && svg.contains("γ"));
         // The linear ticks are labelled in the one style (0, 0.2, … on x).
-        assert!(svg.contains(">0.2<") && svg.contains(">0.4<"), "no linear tick labels");
+        assert!(
+            has_text(&svg, "0.2") && has_text(&svg, "0.4"),
+            "no linear tick labels"
+        );
         // Semi-log: the x = 0 point is left out on a log x axis, no error.
         let semi = Panel {
             x_log: true,
@@ -350,7 +374,14 @@ mod tests {
             ..p.clone()
         };
         write_panel(&stem, &empty).unwrap();
-        assert!(write_panel(&stem, &Panel { series: &[], ..p.clone() }).is_err());
+        assert!(write_panel(
+            &stem,
+            &Panel {
+                series: &[],
+                ..p.clone()
+            }
+        )
+        .is_err());
         // A bad range is an error.
         let bad = Panel {
             y_range: Some((0.0, 10.0)),
@@ -371,9 +402,20 @@ mod tests {
         let (x, y) = panel_axes(&a).unwrap();
         let (x, y) = (x.unwrap(), y.unwrap());
         // x: 0 … 0.9 with a 5% margin; y: the bars' ends (0.8 … 11.1) with a 5% margin.
-        assert!((x.lo + 0.045).abs() < 1e-12 && (x.hi - 0.945).abs() < 1e-12, "{x:?}");
-        assert!((y.lo - 0.285).abs() < 1e-12 && (y.hi - 11.615).abs() < 1e-12, "{y:?}");
-        let other = [Series::new("", vec![(5.0, 50.0), (6.0, 60.0)], Style::Points, 0)];
+        assert!(
+            (x.lo + 0.045).abs() < 1e-12 && (x.hi - 0.945).abs() < 1e-12,
+            "{x:?}"
+        );
+        assert!(
+            (y.lo - 0.285).abs() < 1e-12 && (y.hi - 11.615).abs() < 1e-12,
+            "{y:?}"
+        );
+        let other = [Series::new(
+            "",
+            vec![(5.0, 50.0), (6.0, 60.0)],
+            Style::Points,
+            0,
+        )];
         let b = Panel {
             title: "b",
             series: &other,

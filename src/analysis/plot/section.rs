@@ -38,4 +38,3 @@ pub fn write_cross_section(
     root.present().map_err(|e| format!("drawing: {e:?}"))?;
     Ok(())
 }
-
