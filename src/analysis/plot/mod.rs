@@ -199,20 +199,30 @@ fn log_ticks_spaced(lo: f64, hi: f64, min_gap: f64) -> Vec<f64> {
     t.into_iter().step_by(every).collect()
 }
 
-/// Tick values k·step inside [lo, hi] for a linear axis, the step 1, 2 or 5 × 10^n giving 3 to
-/// 7 ticks (values within 10⁻⁹ step of zero are written as zero).
-fn linear_ticks(lo: f64, hi: f64) -> Vec<f64> {
+/// The step of [`linear_ticks`]: 1, 2 or 5 × 10^n, the smallest at least a seventh of the span
+/// (None for an empty or non-finite span).
+fn linear_step(lo: f64, hi: f64) -> Option<f64> {
     let span = hi - lo;
     if !(span > 0.0 && span.is_finite()) {
-        return if lo.is_finite() { vec![lo] } else { Vec::new() };
+        return None;
     }
-    let raw = span / 6.0;
+    let raw = span / 7.0;
     let mag = 10f64.powf(raw.log10().floor());
-    let step = [1.0, 2.0, 5.0, 10.0]
-        .iter()
-        .map(|m| m * mag)
-        .find(|s| *s >= raw * (1.0 - 1e-9))
-        .unwrap_or(10.0 * mag);
+    Some(
+        [1.0, 2.0, 5.0, 10.0]
+            .iter()
+            .map(|m| m * mag)
+            .find(|s| *s >= raw * (1.0 - 1e-9))
+            .unwrap_or(10.0 * mag),
+    )
+}
+
+/// Tick values k·step inside [lo, hi] for a linear axis, the step 1, 2 or 5 × 10^n giving 3 to
+/// 8 ticks (values within 10⁻⁹ step of zero are written as zero).
+fn linear_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    let Some(step) = linear_step(lo, hi) else {
+        return if lo.is_finite() { vec![lo] } else { Vec::new() };
+    };
     let (k0, k1) = (
         (lo / step - 1e-9).ceil() as i64,
         (hi / step + 1e-9).floor() as i64,
@@ -227,6 +237,18 @@ fn linear_ticks(lo: f64, hi: f64) -> Vec<f64> {
             }
         })
         .collect()
+}
+
+/// A linear axis' tick label: [`tick_label`], unless its three decimals cannot tell ticks
+/// `step` apart (a narrow range far from zero), then as many decimals as the step needs.
+fn linear_tick_label(v: f64, step: f64) -> String {
+    let decimals = (-step.log10().floor()).max(0.0) as usize;
+    if decimals > 3 && (0.01..1e4).contains(&v.abs()) {
+        let s = format!("{v:.decimals$}");
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        tick_label(v)
+    }
 }
 
 /// A tick label: zero as "0", plain decimals between 0.01 and 10⁴, else scientific.
@@ -293,6 +315,15 @@ impl Axis {
                 .collect()
         } else {
             linear_ticks(self.lo, self.hi)
+        }
+    }
+
+    /// The label of the tick at chart coordinate t.
+    fn label(self, t: f64) -> String {
+        if self.log {
+            tick_label(self.to_data(t))
+        } else {
+            linear_tick_label(t, linear_step(self.lo, self.hi).unwrap_or(1.0))
         }
     }
 
@@ -685,11 +716,28 @@ mod tests {
             (12.0, 97.0),
         ] {
             let t = linear_ticks(lo, hi);
-            assert!((3..=7).contains(&t.len()), "{lo}..{hi}: {t:?}");
+            assert!((3..=8).contains(&t.len()), "{lo}..{hi}: {t:?}");
             assert!(t.iter().all(|v| *v >= lo - 1e-12 && *v <= hi + 1e-12));
             assert!(t.windows(2).all(|w| w[1] > w[0]));
         }
         assert_eq!(linear_ticks(2.0, 2.0), [2.0]);
+        // A narrow range far from zero: labels with the decimals its step needs.
+        let a = Axis {
+            log: false,
+            lo: 3.0,
+            hi: 3.001,
+        };
+        let labels: Vec<String> = a.ticks(0.0).iter().map(|t| a.label(*t)).collect();
+        assert_eq!(
+            labels,
+            ["3", "3.0002", "3.0004", "3.0006", "3.0008", "3.001"]
+        );
+        let a = Axis {
+            lo: -0.13,
+            hi: 1.07,
+            ..a
+        };
+        assert_eq!(a.label(0.4), "0.4");
         assert!(linear_ticks(f64::NAN, 1.0).is_empty());
     }
 

@@ -3,8 +3,8 @@
 //! a value through a viridis-like map, with a colour bar.
 
 use super::{
-    draw_mesh, drawing_err, extent, keyed, linear_ticks, log_ticks, tick_label, write_stem, Figure,
-    Keyed,
+    draw_mesh, drawing_err, extent, keyed, linear_step, linear_tick_label, linear_ticks, log_ticks,
+    tick_label, write_stem, Axis, Figure, Keyed,
 };
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -293,8 +293,11 @@ fn draw_network<DB: DrawingBackend>(
         (yr.start, yr.end),
     );
     let mut chart = chart_on(&body, frame.x, frame.y)?;
-    let fmt = |v: &f64| tick_label(*v);
-    draw_mesh(&mut chart, fig.x_label, fig.y_label, &fmt, &fmt, false)?;
+    let axis = |(lo, hi): (f64, f64)| Axis { log: false, lo, hi };
+    let (xa, ya) = (axis(frame.x), axis(frame.y));
+    let x_fmt = |t: &f64| xa.label(*t);
+    let y_fmt = |t: &f64| ya.label(*t);
+    draw_mesh(&mut chart, fig.x_label, fig.y_label, &x_fmt, &y_fmt, false)?;
     let grey = RGBColor(200, 200, 200).filled();
     chart
         .draw_series(
@@ -352,7 +355,11 @@ fn draw_color_bar<DB: DrawingBackend>(
         let y = bottom - (f * h as f64).round() as i32;
         root.draw(&PathElement::new(vec![(x1, y), (x1 + 6, y)], BLACK))
             .map_err(err)?;
-        let s = tick_label(v);
+        let s = if scale.log {
+            tick_label(v)
+        } else {
+            linear_tick_label(v, linear_step(scale.lo, scale.hi).unwrap_or(1.0))
+        };
         widest = widest.max(root.estimate_text_size(&s, &font).map_err(err)?.0 as i32);
         root.draw_text(&s, &text, (x1 + 10, y)).map_err(err)?;
     }

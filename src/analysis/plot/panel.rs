@@ -2,8 +2,8 @@
 //! a grid of them that may share their ranges by row, by column or all together.
 
 use super::{
-    draw_mesh, draw_series, drawing_err, extent, keyed, palette, tick_label, write_stem, Axis,
-    Figure, Legend, Placement, Series, VLine,
+    draw_mesh, draw_series, drawing_err, extent, keyed, palette, write_stem, Axis, Figure, Legend,
+    Placement, Series, VLine,
 };
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -273,8 +273,8 @@ fn draw_panel<DB: DrawingBackend>(
             keyed((y0, y1), ya.ticks(y_frac)),
         )
         .map_err(err)?;
-    let x_fmt = |t: &f64| tick_label(xa.to_data(*t));
-    let y_fmt = |t: &f64| tick_label(ya.to_data(*t));
+    let x_fmt = |t: &f64| xa.label(*t);
+    let y_fmt = |t: &f64| ya.label(*t);
     draw_mesh(&mut chart, p.x_label, p.y_label, &x_fmt, &y_fmt, true)?;
     for v in p.vlines {
         let Some(t) = xa.to_chart(v.x) else { continue };
