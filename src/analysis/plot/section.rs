@@ -38,3 +38,37 @@ pub fn write_cross_section(
     root.present().map_err(|e| format!("drawing: {e:?}"))?;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::analysis::void::{CrossSection, VoidVolume, CELL_BEAD, CELL_OTHER, CELL_VOID};
+
+    #[test]
+    fn writes_a_png_of_scale_pixels_per_cell() {
+        let (width, height) = (30, 20);
+        let kinds = [0, CELL_VOID, CELL_BEAD, CELL_OTHER];
+        let cs = CrossSection {
+            width,
+            height,
+            voxel: 0.5,
+            origin: -7.25,
+            cells: (0..width * height).map(|k| kinds[k % 7 % 4]).collect(),
+            volume: VoidVolume {
+                void_volume: 0.0,
+                wall_volume: 0.0,
+                wall_voxel_volume: 0.0,
+                free_centre_volume: 0.0,
+                reached_centre_volume: 0.0,
+                voxel: 0.5,
+                grid: [width, height, 1],
+                box_grid: [width, height, 1],
+                corners: 0,
+            },
+        };
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("cs.png");
+        write_cross_section(&path, &cs, 3).unwrap();
+        assert_eq!(super::super::tests::png_size(&path), (90, 60));
+    }
+}
