@@ -48,7 +48,11 @@ fn bench(c: &mut Criterion) {
         for f in list.split(',').filter(|f| !f.is_empty()) {
             let s = crumple::io::load::load_state(std::path::Path::new(f), None).expect("a state");
             assert_eq!(s.x.len(), sheet.beads(), "{f}: not an R0 = 130 sheet");
-            let name = std::path::Path::new(f).file_stem().unwrap().to_string_lossy().into_owned();
+            let name = std::path::Path::new(f)
+                .file_stem()
+                .unwrap()
+                .to_string_lossy()
+                .into_owned();
             states.push((name, s.x, s.theta_p));
         }
     }

@@ -1,7 +1,10 @@
 //! The ridge detector on sheets whose ridges are known (docs/ridges.md): prints one score row
-//! per case (`cargo run --release --example ridge_validation [-- OUT_DIR]`), and with OUT_DIR
-//! writes each case's state as `CASE.vtp` with the facet and ridge labels for ParaView.
+//! per case as CSV (`cargo run --release --example ridge_validation [-- OUT_DIR]`); with OUT_DIR
+//! also writes each case's state as `CASE_NOISE.vtp` with the facet and ridge labels (ParaView)
+//! and its network on the reference disc as `CASE_NOISE_network.png/.svg`.
 
+use crumple::analysis::plot::{write_network, Network, Polyline};
+use crumple::analysis::ridges::network::polyline;
 use crumple::analysis::ridges::synthetic::{crossing, dcone, fold, random_polyhedron, score};
 use crumple::analysis::ridges::{find_ridges, Dual, Mesh, Moduli, RidgeOptions, SheetFields};
 use crumple::io::frame::{Field, Frame};
@@ -29,7 +32,7 @@ fn main() {
         k: m.k_lattice,
     };
     let opts = RidgeOptions::default();
-    println!("case,noise,true_ridges,found_ridges,true_length,found_length,precision,recall,worst_coverage,ms");
+    println!("case,noise,true_ridges,found_ridges,true_length,found_length,precision,recall,worst_coverage,median_length_error,worst_length_error,ms");
     for noise in [0.0, 0.03] {
         let cases = [
             fold(&sheet.flat, r, 7.3, 40.0, noise),
@@ -43,44 +46,8 @@ fn main() {
             let net = find_ridges(&mesh, &dual, &fields, &syn.x, &opts);
             let ms = start.elapsed().as_secs_f64() * 1e3;
             let s = score(&mesh, &net, &syn, 1.0);
-            if std::env::var("DBG").is_ok() {
-                let mut th: Vec<f64> = fields
-                    .theta
-                    .iter()
-                    .map(|t| t.abs().to_degrees())
-                    .filter(|&t| t > 0.5)
-                    .collect();
-                th.sort_by(f64::total_cmp);
-                let fc =
-                    crumple::analysis::ridges::fields::curvature(&dual, &fields.theta, opts.smooth);
-                let fmax = fc.iter().cloned().fold(0.0, f64::max).to_degrees();
-                for seg in &syn.segments {
-                    println!(
-                        "  seg {:?} len {:.1}",
-                        seg,
-                        (seg[1][0] - seg[0][0]).hypot(seg[1][1] - seg[0][1])
-                    );
-                }
-                for r in &net.ridges {
-                    println!(
-                        "  ridge len {:.1} mean {:.1} from {:?} to {:?}",
-                        r.length,
-                        r.mean_angle_deg,
-                        sheet.flat[r.beads[0] as usize],
-                        sheet.flat[*r.beads.last().unwrap() as usize]
-                    );
-                }
-                println!(
-                    "{}: basins {} facets {} bent hinges {} (angles {:?}) fmax {fmax:.2}",
-                    s.case,
-                    net.n_basins,
-                    net.n_facets,
-                    th.len(),
-                    &th[th.len().saturating_sub(8)..]
-                );
-            }
             println!(
-                "{},{noise},{},{},{:.1},{:.1},{:.3},{:.3},{:.3},{ms:.1}",
+                "{},{noise},{},{},{:.1},{:.1},{:.3},{:.3},{:.3},{:.3},{:.3},{ms:.1}",
                 s.case,
                 s.true_ridges,
                 s.found_ridges,
@@ -88,25 +55,68 @@ fn main() {
                 s.found_length,
                 s.precision,
                 s.recall,
-                s.worst_coverage
+                s.worst_coverage,
+                s.median_length_error,
+                s.worst_length_error
             );
-            if let Some(dir) = &out {
-                std::fs::create_dir_all(dir).unwrap();
-                let (facet, ridge) = net.bead_labels(&mesh, &dual);
-                let fields = [Field::new("facet", facet), Field::new("ridge", ridge)];
-                let frame = Frame {
-                    step: 0,
-                    time: 0.0,
-                    r_wall: r,
-                    positions: &syn.x,
-                    bonds: &t.bonds,
-                    triangles: &t.triangles,
-                    bead_fields: &fields,
-                    triangle_fields: &[],
-                };
-                let path = dir.join(format!("{}_{noise}.vtp", s.case));
-                crumple::io::vtk::write_vtp(&path, &frame).unwrap();
-            }
+            let Some(dir) = &out else { continue };
+            std::fs::create_dir_all(dir).expect("the output directory");
+            let (facet, ridge) = net.bead_labels(&mesh, &dual);
+            let fields = [Field::new("facet", facet), Field::new("ridge", ridge)];
+            let frame = Frame {
+                step: 0,
+                time: 0.0,
+                r_wall: r,
+                positions: &syn.x,
+                bonds: &t.bonds,
+                triangles: &t.triangles,
+                bead_fields: &fields,
+                triangle_fields: &[],
+            };
+            let name = format!("{}_{noise}", s.case);
+            crumple::io::vtk::write_vtp(&dir.join(format!("{name}.vtp")), &frame)
+                .expect("the VTP file");
+            let lines: Vec<Polyline> = net
+                .ridges
+                .iter()
+                .map(|g| Polyline {
+                    points: polyline(&g.beads, |b| sheet.flat[b as usize])
+                        .iter()
+                        .map(|p| (p.x, p.y))
+                        .collect(),
+                    value: g.mean_angle_deg,
+                })
+                .collect();
+            let truth: Vec<(f64, f64)> = syn
+                .segments
+                .iter()
+                .flat_map(|seg| {
+                    (0..=40).map(move |k| {
+                        let u = k as f64 / 40.0;
+                        (
+                            seg[0][0] + u * (seg[1][0] - seg[0][0]),
+                            seg[0][1] + u * (seg[1][1] - seg[0][1]),
+                        )
+                    })
+                })
+                .collect();
+            let title = format!(
+                "{} (noise {noise}): {} ridges found, {} true (grey dots)",
+                s.case, s.found_ridges, s.true_ridges
+            );
+            write_network(
+                &dir.join(format!("{name}_network")),
+                &Network {
+                    title: &title,
+                    x_label: "x (lattice units)",
+                    y_label: "y (lattice units)",
+                    polylines: &lines,
+                    background: &truth,
+                    color_label: "mean |hinge angle| (degrees)",
+                    log_color: false,
+                },
+            )
+            .expect("the network figure");
         }
     }
 }

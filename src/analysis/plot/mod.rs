@@ -153,11 +153,20 @@ trait Figure {
     fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), String>;
 }
 
+/// `stem` with `.ext` appended (not `with_extension`, which would take a dot inside the name,
+/// as in `fold_0.03`, for an extension to replace).
+pub fn with_suffix(stem: &Path, ext: &str) -> std::path::PathBuf {
+    let mut s = stem.as_os_str().to_owned();
+    s.push(".");
+    s.push(ext);
+    s.into()
+}
+
 /// Writes `stem.png` and `stem.svg` of `fig`, `size` pixels.
 fn write_stem(stem: &Path, size: (u32, u32), fig: &impl Figure) -> Result<(), String> {
     register()?;
-    let png = stem.with_extension("png");
-    let svg = stem.with_extension("svg");
+    let png = with_suffix(stem, "png");
+    let svg = with_suffix(stem, "svg");
     fig.draw(BitMapBackend::new(&png, size).into_drawing_area())?;
     fig.draw(SVGBackend::new(&svg, size).into_drawing_area())?;
     Ok(())

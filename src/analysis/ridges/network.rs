@@ -19,7 +19,8 @@
 //! 4. Ridges shorter than `min_length` are dropped.
 //!
 //! Lengths are those of the polyline through the ridge's end beads and the midpoints of its
-//! consecutive bead pairs: on the reference lattice (lattice units, the paper's ℓ) and in 3D.
+//! consecutive bead pairs, smoothed by a moving average over ±2 points ([`ridge_length`]): on
+//! the reference lattice (lattice units, the paper's ℓ) and in 3D.
 
 use super::mesh::{midpoint, Dual, Mesh};
 use super::RidgeOptions;
@@ -95,6 +96,27 @@ pub fn polyline(beads: &[u32], pos: impl Fn(u32) -> Vec3) -> Vec<Vec3> {
 
 pub fn polyline_length(p: &[Vec3]) -> f64 {
     p.windows(2).map(|w| w[0].distance(w[1])).sum()
+}
+
+/// The length of a ridge's polyline after a moving average over ±2 points (the ends kept):
+/// the staircase a line of lattice edges takes across the lattice, and the wandering of a
+/// facet boundary within the width of its fold, are not length of the ridge.
+pub fn ridge_length(p: &[Vec3]) -> f64 {
+    let m = p.len();
+    if m < 3 {
+        return polyline_length(p);
+    }
+    let smooth: Vec<Vec3> = (0..m)
+        .map(|i| {
+            if i == 0 || i + 1 == m {
+                return p[i];
+            }
+            let k = i.min(m - 1 - i).min(2);
+            let s = p[i - k..=i + k].iter().fold(Vec3::ZERO, |a, &q| a + q);
+            s / (2 * k + 1) as f64
+        })
+        .collect();
+    polyline_length(&smooth)
 }
 
 fn ref_less(flat: &[Vec3], a: u32, b: u32) -> bool {
@@ -471,7 +493,7 @@ pub fn network(
     // Drop short pieces; orient each from its lower end; order by that end.
     let mut ridges: Vec<Path> = pieces
         .into_iter()
-        .filter(|p| polyline_length(&polyline(&p.beads, |b| flat[b as usize])) >= opts.min_length)
+        .filter(|p| ridge_length(&polyline(&p.beads, |b| flat[b as usize])) >= opts.min_length)
         .map(|mut p| {
             let (a, b) = (p.beads[0], *p.beads.last().unwrap());
             if ref_less(flat, b, a) {
@@ -532,8 +554,8 @@ pub fn network(
             };
             Ridge {
                 id,
-                length: polyline_length(&polyline(&p.beads, |b| flat[b as usize])),
-                length_3d: polyline_length(&polyline(&p.beads, |b| x[b as usize])),
+                length: ridge_length(&polyline(&p.beads, |b| flat[b as usize])),
+                length_3d: ridge_length(&polyline(&p.beads, |b| x[b as usize])),
                 mean_angle_deg: mean.to_degrees(),
                 max_angle_deg: max.to_degrees(),
                 vertex_a: va,

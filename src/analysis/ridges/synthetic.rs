@@ -220,6 +220,11 @@ pub struct Score {
     /// Per true segment, the length of detected ridge hinges' edges near it over its length
     /// (1 = fully covered); the worst of them.
     pub worst_coverage: f64,
+    /// Per true segment, the detected ridge with most of its hinges near it (its match), and
+    /// |length of the match / length of the segment − 1|: the median and the largest over the
+    /// segments (NaN when nothing matched).
+    pub median_length_error: f64,
+    pub worst_length_error: f64,
 }
 
 /// Scores `net` against the truth of `syn`, a hinge counting as on a ridge within `tol` lattice
@@ -266,7 +271,33 @@ pub fn score(mesh: &Mesh, net: &RidgeNetwork, syn: &Synthetic, tol: f64) -> Scor
         total += k + 1;
         worst = worst.min(c as f64 / (k + 1) as f64);
     }
+    let mut errors: Vec<f64> = syn
+        .segments
+        .iter()
+        .filter_map(|seg| {
+            let len = (seg[1][0] - seg[0][0]).hypot(seg[1][1] - seg[0][1]);
+            net.ridges
+                .iter()
+                .map(|r| {
+                    let near = r
+                        .hinges
+                        .iter()
+                        .filter(|&&h| {
+                            let [_, b, c, _] = mesh.hinges[h as usize];
+                            to_segment(midpoint(mesh.flat, b, c), seg) <= tol
+                        })
+                        .count();
+                    (near, r)
+                })
+                .filter(|(near, r)| 2 * near > r.hinges.len())
+                .max_by_key(|(near, r)| (*near, std::cmp::Reverse(r.id)))
+                .map(|(_, r)| (r.length / len - 1.0).abs())
+        })
+        .collect();
+    errors.sort_by(f64::total_cmp);
     Score {
+        median_length_error: errors.get(errors.len() / 2).copied().unwrap_or(f64::NAN),
+        worst_length_error: errors.last().copied().unwrap_or(f64::NAN),
         case: syn.name.clone(),
         true_ridges: syn.segments.len(),
         found_ridges: net.ridges.len(),
