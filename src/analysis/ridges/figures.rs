@@ -19,8 +19,8 @@ use crate::analysis::plot::{
 use crate::analysis::state::Frame;
 use std::path::Path;
 
-/// Ridges with at least this many in a state enter the run figures' fits.
-pub const MIN_RIDGES: usize = 20;
+/// States with at least this many ridges enter the run figures (a three-parameter histogram fit of fewer is not worth drawing).
+pub const MIN_RIDGES: usize = 50;
 
 fn fmt_est(e: &crate::analysis::fit::Estimate, d: usize) -> String {
     format!("{:.d$} [{:.d$}, {:.d$}]", e.value, e.lo, e.hi)
@@ -155,43 +155,96 @@ pub fn state_figures(
     Ok(())
 }
 
-/// The density a run's figures use: D2 where it was computed for every snapshot and rises
-/// along the compression (each value at least 0.98 of the one before), else D1, which always
-/// does (and its name). A D2 that falls while the wall closes in is no density axis.
-pub fn density_axis(rows: &[SeriesRow]) -> (&'static str, Vec<f64>) {
-    let rising = rows.windows(2).all(|w| w[1].d2 >= 0.98 * w[0].d2);
-    if rows.iter().all(|r| r.d2.is_finite()) && rising {
-        ("D2", rows.iter().map(|r| r.d2).collect())
+/// One curve of the run figures: a run's rows, or the means of a condition's runs with their
+/// standard errors (drawn as error bars).
+#[derive(Debug, Clone)]
+pub struct Curve {
+    pub label: String,
+    pub rows: Vec<SeriesRow>,
+    pub se: Option<Vec<SeriesRow>>,
+}
+
+/// The density axis of the run figures: D2 where every curve has it for every snapshot and it
+/// rises along the compression (each value at least 0.98 of the one before), else D1, which
+/// always does. A D2 that falls while the wall closes in is no density axis.
+pub fn density_axis(curves: &[Curve]) -> &'static str {
+    let ok = curves.iter().all(|c| {
+        c.rows.iter().all(|r| r.d2.is_finite())
+            && c.rows.windows(2).all(|w| w[1].d2 >= 0.98 * w[0].d2)
+    });
+    if ok {
+        "D2"
     } else {
-        ("D1", rows.iter().map(|r| r.d1).collect())
+        "D1"
     }
 }
 
-pub fn series_figures(dir: &Path, rows: &[SeriesRow]) -> Result<(), String> {
-    let mut rows: Vec<SeriesRow> = rows
+pub fn series_figures(dir: &Path, curves: &[Curve]) -> Result<(), String> {
+    // Snapshots with too few ridges for the fits are left out; rows in order of the run.
+    let curves: Vec<Curve> = curves
         .iter()
-        .filter(|r| r.n_ridges >= MIN_RIDGES)
-        .cloned()
+        .map(|c| {
+            let keep: Vec<usize> = (0..c.rows.len())
+                .filter(|&k| c.rows[k].n_ridges >= MIN_RIDGES)
+                .collect();
+            Curve {
+                label: c.label.clone(),
+                rows: keep.iter().map(|&k| c.rows[k].clone()).collect(),
+                se: c
+                    .se
+                    .as_ref()
+                    .map(|se| keep.iter().map(|&k| se[k].clone()).collect()),
+            }
+        })
+        .filter(|c| c.rows.len() >= 2)
         .collect();
-    rows.sort_by_key(|r| r.step);
-    if rows.len() < 2 {
+    if curves.is_empty() {
         return Ok(());
     }
-    let (dname, d) = density_axis(&rows);
+    let dname = density_axis(&curves);
+    let dens = |r: &SeriesRow| if dname == "D2" { r.d2 } else { r.d1 };
     let inv = format!("1/{dname}");
-    let g: Vec<(f64, f64)> = rows
-        .iter()
-        .zip(&d)
-        .map(|(r, d)| (1.0 / d, r.gamma))
-        .collect();
-    let g_err: Vec<(f64, f64)> = rows.iter().map(|r| (r.gamma_lo, r.gamma_hi)).collect();
-    let ratio: Vec<(f64, f64)> = rows
-        .iter()
-        .zip(&d)
-        .map(|(r, d)| (1.0 / d, r.e_bend_over_e_stretch))
-        .collect();
-    let s_g = [Series::new("gamma (95% interval)", g, Style::Points, 0).with_y_err(g_err)];
-    let s_r = [Series::new("E_B/E_S", ratio, Style::Points, 1)];
+    let many = curves.len() > 1;
+    let label = |c: &Curve, what: &str| {
+        if many {
+            format!("{what}, {}", c.label)
+        } else {
+            what.to_string()
+        }
+    };
+    // A quantity of every curve against x(row), with its error bars: the pooled standard error,
+    // else the fit's own interval where `interval` gives one.
+    let series_of = |x: &dyn Fn(&SeriesRow) -> f64,
+                     y: &dyn Fn(&SeriesRow) -> f64,
+                     interval: Option<&dyn Fn(&SeriesRow) -> (f64, f64)>,
+                     what: &str|
+     -> Vec<Series> {
+        curves
+            .iter()
+            .enumerate()
+            .map(|(k, c)| {
+                let pts: Vec<(f64, f64)> = c.rows.iter().map(|r| (x(r), y(r))).collect();
+                let s = Series::new(label(c, what), pts, Style::Points, k);
+                match (&c.se, interval) {
+                    (Some(se), _) => s.with_y_spread(&se.iter().map(y).collect::<Vec<f64>>()),
+                    (None, Some(f)) => s.with_y_err(c.rows.iter().map(f).collect()),
+                    (None, None) => s,
+                }
+            })
+            .collect()
+    };
+    let s_g = series_of(
+        &|r| 1.0 / dens(r),
+        &|r| r.gamma,
+        Some(&|r| (r.gamma_lo, r.gamma_hi)),
+        "gamma",
+    );
+    let s_r = series_of(
+        &|r| 1.0 / dens(r),
+        &|r| r.e_bend_over_e_stretch,
+        None,
+        "E_B/E_S",
+    );
     let panels = [
         Panel {
             title: "gamma of E ~ l^gamma",
@@ -214,97 +267,98 @@ pub fn series_figures(dir: &Path, rows: &[SeriesRow]) -> Result<(), String> {
     grid.share_x = Share::Row;
     write_panel_grid(&dir.join("gamma_ratio"), &panels, &grid)?;
 
-    let power = |ys: &[f64], color: usize, label: &str| -> Vec<Series> {
-        let pts: Vec<(f64, f64)> = d.iter().copied().zip(ys.iter().copied()).collect();
-        let mut out = vec![Series::new(label, pts.clone(), Style::Points, color)];
-        if let Some(f) = fit_power(&pts, 500, 1) {
-            let (lo, hi) = d
-                .iter()
-                .fold((f64::INFINITY, 0.0f64), |(a, b), &v| (a.min(v), b.max(v)));
-            let c = f.intercept.value.exp();
+    // Power laws of every curve: its points and the fitted line, dashed, in its colour.
+    let power = |y: &dyn Fn(&SeriesRow) -> f64, what: &str| -> Vec<Series> {
+        let mut out = series_of(&dens, y, None, what);
+        for (k, c) in curves.iter().enumerate() {
+            let pts: Vec<(f64, f64)> = c.rows.iter().map(|r| (dens(r), y(r))).collect();
+            let Some(f) = fit_power(&pts, 500, 1) else {
+                continue;
+            };
+            let (lo, hi) = pts.iter().fold((f64::INFINITY, 0.0f64), |(a, b), p| {
+                (a.min(p.0), b.max(p.0))
+            });
+            let cst = f.intercept.value.exp();
             let curve = (0..=20)
-                .map(|k| {
-                    let v = lo * (hi / lo).powf(k as f64 / 20.0);
-                    (v, c * v.powf(f.slope.value))
+                .map(|j| {
+                    let v = lo * (hi / lo).powf(j as f64 / 20.0);
+                    (v, cst * v.powf(f.slope.value))
                 })
                 .collect();
             out.push(Series::new(
                 format!("~ {dname}^{}", fmt_est(&f.slope, 3)),
                 curve,
                 Style::Dashed,
-                color,
+                k,
             ));
         }
         out
     };
-    let nl = power(
-        &rows.iter().map(|r| r.n_l0_squared).collect::<Vec<_>>(),
-        0,
-        "N l0^2",
-    );
-    let l0 = power(&rows.iter().map(|r| r.l0).collect::<Vec<_>>(), 1, "l0");
-    let eps = power(
-        &rows.iter().map(|r| r.e_per_length).collect::<Vec<_>>(),
-        2,
-        "eps",
-    );
+    let nl = power(&|r| r.n_l0_squared, "N l0^2");
+    let l0 = power(&|r| r.l0, "l0");
+    let eps = power(&|r| r.e_per_length, "eps");
+    let panel = |title, y_label, series, legend| Panel {
+        title,
+        x_label: dname,
+        y_label,
+        x_log: true,
+        y_log: true,
+        series,
+        legend,
+        ..Default::default()
+    };
     let panels = [
-        Panel {
-            title: "N l0^2",
-            x_label: dname,
-            y_label: "N l0^2",
-            x_log: true,
-            y_log: true,
-            series: &nl,
-            legend: Legend::LowerLeft,
-            ..Default::default()
-        },
-        Panel {
-            title: "mean ridge length l0",
-            x_label: dname,
-            y_label: "l0 (lattice units)",
-            x_log: true,
-            y_log: true,
-            series: &l0,
-            legend: Legend::LowerLeft,
-            ..Default::default()
-        },
-        Panel {
-            title: "ridge energy per unit length",
-            x_label: dname,
-            y_label: "eps",
-            x_log: true,
-            y_log: true,
-            series: &eps,
-            legend: Legend::UpperLeft,
-            ..Default::default()
-        },
+        panel("N l0^2", "N l0^2", &nl[..], Legend::LowerLeft),
+        panel(
+            "mean ridge length l0",
+            "l0 (lattice units)",
+            &l0[..],
+            Legend::LowerLeft,
+        ),
+        panel(
+            "ridge energy per unit length",
+            "eps",
+            &eps[..],
+            Legend::UpperLeft,
+        ),
     ];
     let mut grid = Grid::new(3);
     grid.share_x = Share::Row;
     write_panel_grid(&dir.join("scaling"), &panels, &grid)?;
 
-    let by_r = |f: &dyn Fn(&SeriesRow) -> f64| -> Vec<(f64, f64)> {
-        rows.iter()
-            .map(|r| (r.r_wall, f(r)))
-            .filter(|p| p.0 > 0.0 && p.1 > 0.0 && p.1.is_finite())
-            .collect()
-    };
-    let series = [
-        Series::new("work of the wall W", by_r(&|r| r.w_wall), Style::Points, 0),
-        Series::new(
-            "stored energy E_B + E_S of the sheet",
+    let mut series = Vec::new();
+    for (k, c) in curves.iter().enumerate() {
+        let by_r = |f: &dyn Fn(&SeriesRow) -> f64| -> Vec<(f64, f64)> {
+            c.rows
+                .iter()
+                .map(|r| (r.r_wall, f(r)))
+                .filter(|p| p.0 > 0.0 && p.1 > 0.0 && p.1.is_finite())
+                .collect()
+        };
+        let tag = if many {
+            format!(", {}", c.label)
+        } else {
+            String::new()
+        };
+        series.push(Series::new(
+            format!("work of the wall W{tag}"),
+            by_r(&|r| r.w_wall),
+            Style::Thin,
+            k,
+        ));
+        series.push(Series::new(
+            format!("stored E_B + E_S of the sheet{tag}"),
             by_r(&|r| r.e_sheet),
             Style::Triangles,
-            1,
-        ),
-        Series::new(
-            "energy of the ridges",
+            k,
+        ));
+        series.push(Series::new(
+            format!("energy of the ridges{tag}"),
             by_r(&|r| r.e_ridges),
             Style::Points,
-            2,
-        ),
-    ];
+            k,
+        ));
+    }
     write_loglog(
         &dir.join("energy_vs_r"),
         &LogLog {

@@ -25,6 +25,7 @@ pub mod figures;
 pub mod merge;
 pub mod mesh;
 pub mod network;
+pub mod pool;
 pub mod report;
 pub mod summary;
 pub mod synthetic;

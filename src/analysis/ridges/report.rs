@@ -9,6 +9,8 @@
 //! per snapshot (the paper's Figs. 4b,c and 5 against D2) plus its figures.
 
 use super::fields::{Moduli, SheetFields};
+use super::figures::Curve;
+use super::pool::{pool, PooledRow};
 use super::summary::{summarize, Density, RidgeSummary};
 use super::{find_ridges, Dual, Mesh, RidgeNetwork, RidgeOptions};
 use crate::analysis::density::{density_row, snapshot_paths, step_pressures, DensityOptions};
@@ -40,7 +42,7 @@ pub struct RidgesRequest {
 }
 
 /// A row of `series.csv`: one snapshot of a run.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Default, Serialize)]
 pub struct SeriesRow {
     pub step: u64,
     pub r_wall: f64,
@@ -349,6 +351,8 @@ pub fn ridges(req: &RidgesRequest) -> Result<(String, Vec<RidgeSummary>)> {
     let mut text = String::new();
     let mut all = Vec::new();
     let several = req.inputs.len() > 1;
+    // Per condition (the config but for the seed): its label and its runs' series.
+    let mut conditions: Vec<(String, String, Vec<Vec<SeriesRow>>)> = Vec::new();
     for input in &req.inputs {
         if input.is_dir() {
             let cfg_path = match &req.config {
@@ -390,8 +394,18 @@ pub fn ridges(req: &RidgesRequest) -> Result<(String, Vec<RidgeSummary>)> {
             }
             write_csv(&out.join("series.csv"), &series)?;
             if req.figures {
-                super::figures::series_figures(&out, &series)
+                let curve = Curve {
+                    label: condition_label(&an),
+                    rows: series.clone(),
+                    se: None,
+                };
+                super::figures::series_figures(&out, &[curve])
                     .map_err(|e| anyhow::anyhow!("{}: {e}", out.display()))?;
+            }
+            let key = condition_key(&an);
+            match conditions.iter_mut().find(|c| c.0 == key) {
+                Some(c) => c.2.push(series.clone()),
+                None => conditions.push((key, condition_label(&an), vec![series.clone()])),
             }
             let _ = writeln!(
                 text,
@@ -446,5 +460,58 @@ pub fn ridges(req: &RidgesRequest) -> Result<(String, Vec<RidgeSummary>)> {
             all.push(r.summary);
         }
     }
+    if conditions.iter().map(|c| c.2.len()).sum::<usize>() > 1 {
+        let dir = match &req.out {
+            Some(o) => o.clone(),
+            None => PathBuf::from("ridges_pooled"),
+        };
+        std::fs::create_dir_all(&dir)
+            .with_context(|| format!("cannot create {}", dir.display()))?;
+        let mut rows = Vec::new();
+        let mut curves = Vec::new();
+        for (_, label, runs) in &conditions {
+            let pooled = pool(runs);
+            rows.extend(pooled.iter().map(|p| PooledRow::of(label, p)));
+            curves.push(Curve {
+                label: format!("{label} ({} runs)", runs.len()),
+                rows: pooled.iter().map(|p| p.mean.clone()).collect(),
+                se: (runs.len() > 1).then(|| pooled.iter().map(|p| p.se.clone()).collect()),
+            });
+        }
+        write_csv(&dir.join("pooled.csv"), &rows)?;
+        if req.figures {
+            super::figures::series_figures(&dir, &curves)
+                .map_err(|e| anyhow::anyhow!("{}: {e}", dir.display()))?;
+        }
+        let _ = writeln!(
+            text,
+            "{} conditions pooled -> {}",
+            conditions.len(),
+            dir.join("pooled.csv").display()
+        );
+    }
     Ok((text, all))
+}
+
+/// What tells conditions apart: the resolved config with the seed set to 0.
+fn condition_key(an: &Analysis) -> String {
+    let mut c = an.cfg.clone();
+    c.dynamics.seed = Some(0);
+    c.output = Default::default();
+    c.to_toml()
+}
+
+/// A condition's name in legends: k_B, elastic or plastic, R0.
+fn condition_label(an: &Analysis) -> String {
+    let c = &an.cfg;
+    format!(
+        "k_B = {}, {}, R0 = {}",
+        c.material.k_bend,
+        if c.material.plastic.unwrap_or(false) {
+            "plastic"
+        } else {
+            "elastic"
+        },
+        c.sheet.r0
+    )
 }
