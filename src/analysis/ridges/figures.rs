@@ -259,7 +259,7 @@ pub fn series_figures(dir: &Path, curves: &[Curve]) -> Result<(), String> {
             x_label: &inv,
             y_label: "E_B/E_S",
             series: &s_r,
-            legend: Legend::UpperRight,
+            legend: Legend::LowerRight,
             ..Default::default()
         },
     ];

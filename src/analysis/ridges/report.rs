@@ -473,7 +473,10 @@ pub fn ridges(req: &RidgesRequest) -> Result<(String, Vec<RidgeSummary>)> {
             let pooled = pool(runs);
             rows.extend(pooled.iter().map(|p| PooledRow::of(label, p)));
             curves.push(Curve {
-                label: format!("{label} ({} runs)", runs.len()),
+                label: match runs.len() {
+                    1 => format!("{label} (1 run)"),
+                    n => format!("{label} ({n} runs)"),
+                },
                 rows: pooled.iter().map(|p| p.mean.clone()).collect(),
                 se: (runs.len() > 1).then(|| pooled.iter().map(|p| p.se.clone()).collect()),
             });
