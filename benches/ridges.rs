@@ -23,22 +23,8 @@ use std::time::Duration;
 
 fn bench(c: &mut Criterion) {
     let sheet = Sheet::disc(130.0 + 0.9);
-    let t = &sheet.topology;
-    let mesh = Mesh {
-        flat: &sheet.flat,
-        triangles: &t.triangles,
-        hinges: &t.hinges,
-        bonds: &t.bonds,
-    };
-    let m = crumple::moduli::Moduli::from_continuum(
-        1000.0,
-        crumple::moduli::k_stretch_from_k_bend(1000.0, 0.9),
-        0.9,
-    );
-    let moduli = Moduli {
-        kappa: m.kappa_lattice,
-        k: m.k_lattice,
-    };
+    let mesh = Mesh::of(&sheet);
+    let moduli = Moduli::paper(1000.0, 0.9);
     let mut states: Vec<(String, Vec<Vec3>, Option<Vec<f64>>)> = vec![(
         "polyhedron-r130".into(),
         random_polyhedron(&sheet.flat, 130.0, 250, 14.0, 25.0, 0.03, 7).x,

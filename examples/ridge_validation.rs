@@ -15,22 +15,9 @@ fn main() {
     let r = 40.0;
     let sheet = Sheet::disc(r + 0.9);
     let t = &sheet.topology;
-    let mesh = Mesh {
-        flat: &sheet.flat,
-        triangles: &t.triangles,
-        hinges: &t.hinges,
-        bonds: &t.bonds,
-    };
+    let mesh = Mesh::of(&sheet);
     let dual = Dual::new(&mesh).expect("the disc's topology");
-    let m = crumple::moduli::Moduli::from_continuum(
-        1000.0,
-        crumple::moduli::k_stretch_from_k_bend(1000.0, 0.9),
-        0.9,
-    );
-    let moduli = Moduli {
-        kappa: m.kappa_lattice,
-        k: m.k_lattice,
-    };
+    let moduli = Moduli::paper(1000.0, 0.9);
     let opts = RidgeOptions::default();
     println!("case,noise,true_ridges,found_ridges,true_length,found_length,precision,recall,worst_coverage,median_length_error,worst_length_error,ms");
     for noise in [0.0, 0.03] {

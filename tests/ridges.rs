@@ -18,10 +18,7 @@ fn disc() -> Sheet {
 }
 
 fn moduli() -> Moduli {
-    Moduli {
-        kappa: 1000.0 * 2.0 / 3f64.sqrt(),
-        k: 3.0e4,
-    }
+    Moduli::paper(1000.0, 0.9)
 }
 
 fn network_of(mesh: &Mesh, x: &[Vec3], theta_p: Option<&[f64]>) -> RidgeNetwork {
@@ -31,13 +28,7 @@ fn network_of(mesh: &Mesh, x: &[Vec3], theta_p: Option<&[f64]>) -> RidgeNetwork 
 }
 
 fn mesh_of(s: &Sheet) -> Mesh<'_> {
-    let t = &s.topology;
-    Mesh {
-        flat: &s.flat,
-        triangles: &t.triangles,
-        hinges: &t.hinges,
-        bonds: &t.bonds,
-    }
+    Mesh::of(s)
 }
 
 /// Every case, clean and with noise of 0.03 per coordinate (hinge angles of a few degrees

@@ -68,7 +68,8 @@ fn write_csv(path: &Path, header: &[&str], rows: &[Vec<String>]) -> Result<()> {
         .with_context(|| format!("cannot write {}", path.display()))
 }
 
-fn serialize_csv<T: serde::Serialize>(path: &Path, rows: &[T]) -> Result<()> {
+/// Writes `rows` as CSV with a header from their field names, atomically.
+pub(crate) fn serialize_csv<T: serde::Serialize>(path: &Path, rows: &[T]) -> Result<()> {
     let mut w = csv::Writer::from_writer(Vec::new());
     for r in rows {
         w.serialize(r)?;

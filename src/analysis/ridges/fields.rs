@@ -16,6 +16,25 @@ pub struct Moduli {
     pub k: f64,
 }
 
+impl Moduli {
+    /// The lattice constants of a set of moduli.
+    pub fn of(m: &crate::moduli::Moduli) -> Moduli {
+        Moduli {
+            kappa: m.kappa_lattice,
+            k: m.k_lattice,
+        }
+    }
+
+    /// The paper's model: k_B and k_S = 32 k_B/(3h²) (Poisson ratio 1/3), on the lattice.
+    pub fn paper(k_bend: f64, h: f64) -> Moduli {
+        Moduli::of(&crate::moduli::Moduli::from_continuum(
+            k_bend,
+            crate::moduli::k_stretch_from_k_bend(k_bend, h),
+            h,
+        ))
+    }
+}
+
 /// Per-hinge, per-bond and per-bead fields of one state.
 #[derive(Debug, Clone)]
 pub struct SheetFields {

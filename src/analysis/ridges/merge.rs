@@ -6,7 +6,7 @@
 //! the flooding order and so the reference lattice), and the strengths of a merged basin's
 //! boundaries are the sums of its parts', so the result does not depend on the numbering.
 
-use super::mesh::Dual;
+use super::mesh::{find_root, Dual};
 use std::collections::{BTreeMap, BinaryHeap};
 
 #[derive(Clone, Copy, Default, Debug)]
@@ -29,13 +29,8 @@ struct Facets {
 }
 
 impl Facets {
-    fn find(&mut self, mut i: u32) -> u32 {
-        while self.parent[i as usize] != i {
-            let p = self.parent[i as usize];
-            self.parent[i as usize] = self.parent[p as usize];
-            i = p;
-        }
-        i
+    fn find(&mut self, i: u32) -> u32 {
+        find_root(&mut self.parent, i)
     }
 
     /// Merges facet `a` into `b` (both roots), boundaries added up.

@@ -18,6 +18,29 @@ pub struct Mesh<'a> {
     pub bonds: &'a [[u32; 2]],
 }
 
+impl<'a> Mesh<'a> {
+    /// The mesh of a crumple sheet.
+    pub fn of(sheet: &'a crate::sheet::Sheet) -> Mesh<'a> {
+        let t = &sheet.topology;
+        Mesh {
+            flat: &sheet.flat,
+            triangles: &t.triangles,
+            hinges: &t.hinges,
+            bonds: &t.bonds,
+        }
+    }
+}
+
+/// The root of i in the union–find forest `parent`, halving the path on the way.
+pub fn find_root(parent: &mut [u32], mut i: u32) -> u32 {
+    while parent[i as usize] != i {
+        let p = parent[i as usize];
+        parent[i as usize] = parent[p as usize];
+        i = p;
+    }
+    i
+}
+
 /// The dual graph and the incidences the analysis needs, built once per sheet.
 #[derive(Debug, Clone)]
 pub struct Dual {

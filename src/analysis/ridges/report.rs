@@ -14,6 +14,7 @@ use super::pool::{pool, PooledRow};
 use super::summary::{summarize, Density, RidgeSummary};
 use super::{find_ridges, Dual, Mesh, RidgeNetwork, RidgeOptions};
 use crate::analysis::density::{density_row, snapshot_paths, step_pressures, DensityOptions};
+use crate::analysis::report::serialize_csv;
 use crate::analysis::state::{run_config_of, Analysis, Frame};
 use crate::analysis::void::VoidOptions;
 use crate::config::read_resolved;
@@ -113,13 +114,7 @@ pub struct Sheet<'a> {
 
 impl<'a> Sheet<'a> {
     pub fn of(an: &'a Analysis) -> Result<Sheet<'a>> {
-        let t = &an.sheet.topology;
-        let mesh = Mesh {
-            flat: &an.sheet.flat,
-            triangles: &t.triangles,
-            hinges: &t.hinges,
-            bonds: &t.bonds,
-        };
+        let mesh = Mesh::of(&an.sheet);
         let dual = Dual::new(&mesh).map_err(|e| anyhow::anyhow!(e))?;
         Ok(Sheet {
             mesh,
@@ -209,16 +204,6 @@ pub fn density_of(
     })
 }
 
-fn write_csv<T: Serialize>(path: &Path, rows: &[T]) -> Result<()> {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    for r in rows {
-        w.serialize(r)?;
-    }
-    let bytes = w.into_inner().map_err(|e| anyhow::anyhow!("{e}"))?;
-    crate::io::write_atomic(path, &bytes)
-        .with_context(|| format!("cannot write {}", path.display()))
-}
-
 #[derive(Serialize)]
 struct RidgeRow {
     id: usize,
@@ -260,8 +245,8 @@ pub fn write_state(
             vertex_b: g.vertex_b,
         })
         .collect();
-    write_csv(&dir.join("ridges.csv"), &rows)?;
-    write_csv(&dir.join("vertices.csv"), &r.network.vertices)?;
+    serialize_csv(&dir.join("ridges.csv"), &rows)?;
+    serialize_csv(&dir.join("vertices.csv"), &r.network.vertices)?;
     let json = serde_json::to_string_pretty(&r.summary)?;
     let path = dir.join("ridges.json");
     crate::io::write_atomic(&path, json.as_bytes())
@@ -392,7 +377,7 @@ pub fn ridges(req: &RidgesRequest) -> Result<(String, Vec<RidgeSummary>)> {
                 series.push(SeriesRow::of(&r.summary, w));
                 summaries.push(r.summary);
             }
-            write_csv(&out.join("series.csv"), &series)?;
+            serialize_csv(&out.join("series.csv"), &series)?;
             if req.figures {
                 let curve = Curve {
                     label: condition_label(&an),
@@ -481,7 +466,7 @@ pub fn ridges(req: &RidgesRequest) -> Result<(String, Vec<RidgeSummary>)> {
                 se: (runs.len() > 1).then(|| pooled.iter().map(|p| p.se.clone()).collect()),
             });
         }
-        write_csv(&dir.join("pooled.csv"), &rows)?;
+        serialize_csv(&dir.join("pooled.csv"), &rows)?;
         if req.figures {
             super::figures::series_figures(&dir, &curves)
                 .map_err(|e| anyhow::anyhow!("{}: {e}", dir.display()))?;

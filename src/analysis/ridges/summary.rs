@@ -15,6 +15,9 @@ use crate::analysis::fit::lognormal::{fit_lognormal, LogBin, LogNormalFit};
 use crate::analysis::fit::Estimate;
 use serde::Serialize;
 
+/// Fewest ridges a state needs for the log-normal and E(ℓ) fits: a three-parameter fit to the
+/// histogram of fewer is not determined (on real states it wanders to B of 10–100).
+pub const MIN_FIT_RIDGES: usize = 30;
 /// Fewest ridges a length bin needs to enter the E(ℓ) fit.
 pub const MIN_PER_BIN: usize = 3;
 /// Bootstrap resamples of every interval, and their seed.
@@ -85,7 +88,7 @@ pub struct RidgeSummary {
     pub total_length: f64,
     pub mean_length: f64,
     pub total_length_3d: f64,
-    /// The log-normal fit of N(ℓ) (null with fewer than 10 ridges).
+    /// The log-normal fit of N(ℓ) (null with fewer than [`MIN_FIT_RIDGES`] ridges).
     pub lognormal: Option<LogNormalFit>,
     /// A, B, ℓ0 of that fit, flat, for tables.
     pub a: Option<Estimate>,
@@ -168,7 +171,11 @@ pub fn summarize(
     let n = rs.len();
     let total: f64 = rs.iter().map(|r| r.length).sum();
     let lengths: Vec<f64> = rs.iter().map(|r| r.length).collect();
-    let lognormal = fit_lognormal(&lengths, BOOTS, SEED);
+    let lognormal = if n >= MIN_FIT_RIDGES {
+        fit_lognormal(&lengths, BOOTS, SEED)
+    } else {
+        None
+    };
     let le: Vec<(f64, f64)> = rs
         .iter()
         .map(|r| (r.length, r.e_bend + r.e_stretch))

@@ -13,7 +13,7 @@
 //! reaches it first. The result is a partition of the sheet into basins (facets-to-be) whose
 //! boundaries follow the crests of the field: the ridges.
 
-use super::mesh::{cmp_key, Dual};
+use super::mesh::{cmp_key, find_root, Dual};
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
@@ -22,13 +22,8 @@ struct UnionFind {
 }
 
 impl UnionFind {
-    fn find(&mut self, mut i: u32) -> u32 {
-        while self.parent[i as usize] != i {
-            let p = self.parent[i as usize];
-            self.parent[i as usize] = self.parent[p as usize];
-            i = p;
-        }
-        i
+    fn find(&mut self, i: u32) -> u32 {
+        find_root(&mut self.parent, i)
     }
 }
 
@@ -153,14 +148,7 @@ mod tests {
     use crate::sheet::Sheet;
 
     fn dual_of(sheet: &Sheet) -> Dual {
-        let t = &sheet.topology;
-        Dual::new(&Mesh {
-            flat: &sheet.flat,
-            triangles: &t.triangles,
-            hinges: &t.hinges,
-            bonds: &t.bonds,
-        })
-        .unwrap()
+        Dual::new(&Mesh::of(sheet)).unwrap()
     }
 
     #[test]
