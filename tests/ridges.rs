@@ -11,6 +11,8 @@ use crumple::analysis::ridges::{
 use crumple::sheet::Sheet;
 use crumple::Vec3;
 
+mod common;
+
 const R: f64 = 40.0;
 
 fn disc() -> Sheet {
@@ -265,6 +267,24 @@ fn cli_on_a_gsd_frame_from_elsewhere() {
     assert_eq!(ridge.len(), s.beads());
     let on: std::collections::BTreeSet<i64> = ridge.iter().map(|&v| v as i64).collect();
     assert_eq!(on, [-1, 0, 1, 2, 3].into_iter().collect());
+    // The official reader sees the labels.
+    if common::peer_available(
+        "python3",
+        &["-c", "import gsd.hoomd"],
+        "the gsd Python package",
+    ) {
+        let script = "import sys, gsd.hoomd\nf = gsd.hoomd.open(sys.argv[1])[0]\nr = f.log['particles/ridge']\nprint(len(f.log['particles/facet']), int(r.max()) + 1)";
+        let o = std::process::Command::new("python3")
+            .args(["-c", script])
+            .arg(out.join("network.gsd"))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert_eq!(
+            String::from_utf8_lossy(&o.stdout).trim(),
+            format!("{} 4", s.beads())
+        );
+    }
     // A bad option is refused by name.
     let o = std::process::Command::new(env!("CARGO_BIN_EXE_crumple"))
         .args([

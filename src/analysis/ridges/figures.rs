@@ -358,6 +358,12 @@ pub fn series_figures(dir: &Path, curves: &[Curve]) -> Result<(), String> {
             Style::Points,
             k,
         ));
+        series.push(Series::new(
+            format!("N l0 eps{tag}"),
+            by_r(&|r| r.n_l0_eps),
+            Style::Dashed,
+            k,
+        ));
     }
     write_loglog(
         &dir.join("energy_vs_r"),

@@ -18,7 +18,7 @@ pub struct Pooled {
 }
 
 /// The numeric columns of a row, in `SeriesRow`'s order.
-fn columns(r: &SeriesRow) -> [f64; 21] {
+fn columns(r: &SeriesRow) -> [f64; 22] {
     [
         r.step as f64,
         r.r_wall,
@@ -41,10 +41,11 @@ fn columns(r: &SeriesRow) -> [f64; 21] {
         r.e_ridges,
         r.e_sheet,
         r.w_wall,
+        r.n_l0_eps,
     ]
 }
 
-fn row(c: [f64; 21]) -> SeriesRow {
+fn row(c: [f64; 22]) -> SeriesRow {
     SeriesRow {
         step: c[0].max(0.0).round() as u64,
         r_wall: c[1],
@@ -67,6 +68,7 @@ fn row(c: [f64; 21]) -> SeriesRow {
         e_ridges: c[18],
         e_sheet: c[19],
         w_wall: c[20],
+        n_l0_eps: c[21],
     }
 }
 
@@ -88,7 +90,7 @@ pub fn pool(runs: &[Vec<SeriesRow>]) -> Vec<Pooled> {
     centres
         .into_iter()
         .filter_map(|c| {
-            let members: Vec<[f64; 21]> = runs
+            let members: Vec<[f64; 22]> = runs
                 .iter()
                 .filter_map(|rows| {
                     rows.iter()
@@ -101,9 +103,9 @@ pub fn pool(runs: &[Vec<SeriesRow>]) -> Vec<Pooled> {
             if n == 0 {
                 return None;
             }
-            let mut mean = [0.0; 21];
-            let mut se = [f64::NAN; 21];
-            for k in 0..21 {
+            let mut mean = [0.0; 22];
+            let mut se = [f64::NAN; 22];
+            for k in 0..22 {
                 mean[k] = members.iter().map(|m| m[k]).sum::<f64>() / n as f64;
                 if n > 1 {
                     let var = members
@@ -179,7 +181,7 @@ mod tests {
     use super::*;
 
     fn r(d1: f64, l0: f64) -> SeriesRow {
-        let mut c = [1.0; 21];
+        let mut c = [1.0; 22];
         c[2] = d1;
         c[8] = l0;
         row(c)

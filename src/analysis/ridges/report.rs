@@ -5,8 +5,9 @@
 //! `ridges.csv` (a row per ridge), `vertices.csv`, `ridges.json` (the [`RidgeSummary`]),
 //! `network.vtp` and `network.gsd` (the state with per-bead `facet` and `ridge` labels, −1 off
 //! ridges, and per-bead `e_bend`, `e_stretch`), and the figures of [`super::figures`]. For a run
-//! directory: the same for each state snapshot in `OUT/step_S/`, and `series.csv` with one row
-//! per snapshot (the paper's Figs. 4b,c and 5 against D2) plus its figures.
+//! directory: the same for each state snapshot in `OUT/step_S/`, all their labelled frames in one
+//! trajectory `OUT/network.gsd`, and `series.csv` with one row per snapshot (the paper's Figs.
+//! 4b,c and 5) plus its figures.
 
 use super::fields::{Moduli, SheetFields};
 use super::figures::Curve;
@@ -65,6 +66,8 @@ pub struct SeriesRow {
     pub e_bend_over_e_stretch: f64,
     /// Σ over ridges of E_B + E_S.
     pub e_ridges: f64,
+    /// N·ℓ0·ε: the paper's estimate of the total ridge energy.
+    pub n_l0_eps: f64,
     /// The sheet's bending + stretching energy.
     pub e_sheet: f64,
     /// The wall's work up to this snapshot (thermo.csv `w_wall`, NaN when absent).
@@ -99,6 +102,7 @@ impl SeriesRow {
             gamma_hi: g_hi,
             e_bend_over_e_stretch: s.e_bend_over_e_stretch,
             e_ridges: s.e_bend + s.e_stretch,
+            n_l0_eps: s.n_ridges as f64 * l0 * s.e_per_length,
             e_sheet: s.e_bend_sheet + s.e_stretch_sheet,
             w_wall,
         }
@@ -218,6 +222,48 @@ struct RidgeRow {
     vertex_b: usize,
 }
 
+/// The per-bead fields `facet`, `ridge`, `e_bend`, `e_stretch` and the per-triangle `facet` of
+/// a state's network, for the viewers.
+fn labels(sheet: &Sheet, r: &StateRidges) -> (Vec<Field>, Vec<Field>) {
+    let (facet, ridge) = r.network.bead_labels(&sheet.mesh, &sheet.dual);
+    let (eb, es) = r.fields.bead_energies(&sheet.mesh);
+    (
+        vec![
+            Field::new("facet", facet),
+            Field::new("ridge", ridge),
+            Field::new("e_bend", eb),
+            Field::new("e_stretch", es),
+        ],
+        vec![Field::new(
+            "facet",
+            r.network.facet.iter().map(|&f| f as f64).collect(),
+        )],
+    )
+}
+
+/// The viewer frame of `frame` with those fields (a state without a wall gets a box that holds
+/// it).
+fn view_frame<'a>(
+    an: &'a Analysis,
+    frame: &'a Frame,
+    bead_fields: &'a [Field],
+    tri_fields: &'a [Field],
+) -> ViewFrame<'a> {
+    let t = &an.sheet.topology;
+    ViewFrame {
+        step: frame.state.step,
+        time: 0.0,
+        r_wall: frame
+            .r_wall
+            .unwrap_or_else(|| frame.state.x.iter().map(|p| p.length()).fold(1.0, f64::max)),
+        positions: &frame.state.x,
+        bonds: &t.bonds,
+        triangles: &t.triangles,
+        bead_fields,
+        triangle_fields: tri_fields,
+    }
+}
+
 /// Writes the tables, summary, labelled frames and figures of one state into `dir`.
 pub fn write_state(
     dir: &Path,
@@ -252,31 +298,8 @@ pub fn write_state(
     crate::io::write_atomic(&path, json.as_bytes())
         .with_context(|| format!("cannot write {}", path.display()))?;
 
-    let (facet, ridge) = r.network.bead_labels(&sheet.mesh, &sheet.dual);
-    let (eb, es) = r.fields.bead_energies(&sheet.mesh);
-    let bead_fields = [
-        Field::new("facet", facet),
-        Field::new("ridge", ridge),
-        Field::new("e_bend", eb),
-        Field::new("e_stretch", es),
-    ];
-    let tri_fields = [Field::new(
-        "facet",
-        r.network.facet.iter().map(|&f| f as f64).collect(),
-    )];
-    let t = &an.sheet.topology;
-    let view = ViewFrame {
-        step: frame.state.step,
-        time: 0.0,
-        r_wall: frame
-            .r_wall
-            .unwrap_or_else(|| frame.state.x.iter().map(|p| p.length()).fold(1.0, f64::max)),
-        positions: &frame.state.x,
-        bonds: &t.bonds,
-        triangles: &t.triangles,
-        bead_fields: &bead_fields,
-        triangle_fields: &tri_fields,
-    };
+    let (bead_fields, tri_fields) = labels(sheet, r);
+    let view = view_frame(an, frame, &bead_fields, &tri_fields);
     let vtp = dir.join("network.vtp");
     crate::io::vtk::write_vtp(&vtp, &view)
         .with_context(|| format!("cannot write {}", vtp.display()))?;
@@ -362,12 +385,21 @@ pub fn ridges(req: &RidgesRequest) -> Result<(String, Vec<RidgeSummary>)> {
             let window = cfg.output.thermo_every.unwrap_or(1000);
             let mut series = Vec::new();
             let mut summaries = Vec::new();
+            // Every snapshot's labelled network in one GSD trajectory (watch it form in OVITO).
+            std::fs::create_dir_all(&out)
+                .with_context(|| format!("cannot create {}", out.display()))?;
+            let traj = out.join("network.gsd");
+            let traj_tmp = out.join(".network.gsd.tmp");
+            let _ = std::fs::remove_file(&traj_tmp);
+            let mut trajectory = crate::io::gsd::GsdWriter::create(&traj_tmp)?;
             for p in snapshot_paths(input)? {
                 let frame = an.load(&p, None, true)?;
                 let density = density_of(&an, &frame, &pressures, window, req.d2)?;
                 let r = analyze_frame(&an, &sheet, &frame, density, &req.options);
                 let dir = out.join(format!("step_{:012}", frame.state.step));
                 write_state(&dir, &an, &sheet, &frame, &r, req.figures)?;
+                let (bf, tf) = labels(&sheet, &r);
+                trajectory.write_frame(&view_frame(&an, &frame, &bf, &tf))?;
                 let w = work
                     .iter()
                     .min_by_key(|(s, _)| s.abs_diff(frame.state.step))
@@ -377,6 +409,9 @@ pub fn ridges(req: &RidgesRequest) -> Result<(String, Vec<RidgeSummary>)> {
                 series.push(SeriesRow::of(&r.summary, w));
                 summaries.push(r.summary);
             }
+            drop(trajectory);
+            std::fs::rename(&traj_tmp, &traj)
+                .with_context(|| format!("cannot write {}", traj.display()))?;
             serialize_csv(&out.join("series.csv"), &series)?;
             if req.figures {
                 let curve = Curve {

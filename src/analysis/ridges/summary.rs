@@ -222,3 +222,39 @@ pub fn summarize(
         options: opts.into(),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::analysis::fit::lognormal::fit_lognormal;
+    use rand_chacha::rand_core::{RngCore, SeedableRng};
+
+    /// Ridges with log-normal lengths and energies E = c·ℓ^γ·(1 + 20% noise): the binned fit
+    /// recovers γ inside its interval.
+    #[test]
+    fn energy_fit_recovers_a_power_law() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut u = || (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+        for gamma in [1.0 / 3.0, 1.0] {
+            let ridges: Vec<(f64, f64)> = (0..800)
+                .map(|_| {
+                    // Box–Muller normal for ln ℓ, mean ln 10, sd 0.6.
+                    let (a, b) = (u().max(1e-12), u());
+                    let z = (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos();
+                    let l = (10f64.ln() + 0.6 * z).exp();
+                    (l, 50.0 * l.powf(gamma) * (1.0 + 0.4 * (u() - 0.5)))
+                })
+                .collect();
+            let lengths: Vec<f64> = ridges.iter().map(|r| r.0).collect();
+            let ln = fit_lognormal(&lengths, 0, 1).unwrap();
+            let f = energy_fit(&ridges, &ln.histogram).unwrap();
+            assert!(
+                f.gamma.lo <= gamma && gamma <= f.gamma.hi,
+                "gamma {gamma}: {:?}",
+                f.gamma
+            );
+            assert!((f.gamma.value - gamma).abs() < 0.08, "{:?}", f.gamma);
+            assert!(f.bins.iter().all(|b| b.2 >= MIN_PER_BIN));
+        }
+    }
+}
