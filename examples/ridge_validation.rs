@@ -59,6 +59,7 @@ fn main() {
                 triangles: &t.triangles,
                 bead_fields: &fields,
                 triangle_fields: &[],
+                bead_diameter: Some(0.9),
             };
             let name = format!("{}_{noise}", s.case);
             crumple::io::vtk::write_vtp(&dir.join(format!("{name}.vtp")), &frame)

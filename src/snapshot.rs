@@ -240,6 +240,7 @@ impl Snapshots {
             triangles: &topo.triangles,
             bead_fields: &bead_fields,
             triangle_fields: &triangle_fields,
+            bead_diameter: Some(sim.cfg.h()),
         };
         if let Some(g) = &mut self.gsd {
             g.write_frame(&frame)

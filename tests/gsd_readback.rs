@@ -43,6 +43,7 @@ fn expected_frame(f: &Frame) -> Value {
         "box": [l, l, l, 0.0, 0.0, 0.0],
         "positions": positions,
         "fields": fields,
+        "diameter": f.bead_diameter.map(|d| d as f32 as f64),
     })
 }
 
@@ -84,6 +85,7 @@ impl Snapshot {
             triangles: &sheet.topology.triangles,
             bead_fields: &self.fields,
             triangle_fields: &[],
+            bead_diameter: Some(0.9),
         }
     }
 }

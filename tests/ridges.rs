@@ -221,6 +221,7 @@ fn cli_on_a_gsd_frame_from_elsewhere() {
         triangles: &t.triangles,
         bead_fields: &[],
         triangle_fields: &[],
+        bead_diameter: Some(0.9),
     };
     let gsd = dir.path().join("sheet.gsd");
     let mut w = crumple::io::gsd::GsdWriter::create(&gsd).unwrap();

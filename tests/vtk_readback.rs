@@ -76,6 +76,7 @@ fn snapshot(dir: &Path, sheet: &Sheet, k: u64) -> serde_json::Value {
         triangles: &t.triangles,
         bead_fields: &bead_fields,
         triangle_fields: &triangle_fields,
+        bead_diameter: None,
     };
     let file = format!("vtk/snap_{step:09}.vtp");
     write_vtp(&dir.join(&file), &frame).unwrap();

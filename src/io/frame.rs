@@ -36,4 +36,7 @@ pub struct Frame<'a> {
     pub bead_fields: &'a [Field],
     /// Each of length `triangles.len()`.
     pub triangle_fields: &'a [Field],
+    /// The beads' diameter (the sheet's thickness h), for viewers that draw beads at their size
+    /// (GSD `particles/diameter`); `None` leaves the viewer's default.
+    pub bead_diameter: Option<f64>,
 }

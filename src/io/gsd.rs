@@ -13,6 +13,7 @@
 //! | `particles/N`                  | uint32  | 1×1   | every frame               |
 //! | `particles/types`              | int8    | 1×2   | topology frames (`["A"]`) |
 //! | `particles/typeid`             | uint32  | N×1   | topology frames (zeros)   |
+//! | `particles/diameter`           | float32 | N×1   | topology frames (h), when the frame has it |
 //! | `particles/position`           | float32 | N×3   | every frame               |
 //! | `bonds/N`, `bonds/types`, `bonds/typeid`, `bonds/group` (uint32 B×2) | | | topology frames |
 //! | `log/particles/<field>`        | float64 | N×1   | every frame, each bead field |
@@ -805,6 +806,16 @@ impl GsdWriter {
         if topology {
             buf.add_types("particles/types", &["A"]);
             buf.add_u32s("particles/typeid", n, 1, std::iter::repeat_n(0, n));
+            if let Some(d) = frame.bead_diameter {
+                let d = d as f32;
+                buf.add(
+                    "particles/diameter",
+                    type_id::FLOAT,
+                    n as u64,
+                    1,
+                    move |w| (0..n).try_for_each(|_| w.write_all(&d.to_le_bytes())),
+                );
+            }
         }
         let positions = frame.positions;
         buf.add(
@@ -1057,6 +1068,7 @@ mod tests {
             triangles: &d.tris,
             bead_fields: &d.fields[f],
             triangle_fields: &[],
+            bead_diameter: None,
         }
     }
 

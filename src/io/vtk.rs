@@ -613,6 +613,7 @@ mod tests {
             triangles: &o.triangles,
             bead_fields: &o.beads,
             triangle_fields: &o.tris,
+            bead_diameter: None,
         }
     }
 
@@ -705,6 +706,7 @@ mod tests {
             triangles: &[],
             bead_fields: &[],
             triangle_fields: &[],
+            bead_diameter: None,
         };
         let bytes = vtp_bytes(&f);
         let (_, arrays, block) = parse(&bytes);

@@ -7,7 +7,8 @@ EXPECTED.json (written by tests/gsd_readback.rs) holds
     {"bonds": [[i, j], ...],
      "frames": [{"step": s, "time": t, "r_wall": r, "box": [6 values],
                  "positions": [[x, y, z], ...],     # already rounded to float32
-                 "fields": {"name": [one value per bead], ...}}, ...]}
+                 "fields": {"name": [one value per bead], ...},
+                 "diameter": d or null}, ...]}   # every bead's particles/diameter
 
 Positions, fields, steps and bonds must match exactly; the reader's frame-0 rule supplies the
 topology of later frames. Exits 0 when everything matches, 1 with a message on the first
@@ -79,6 +80,12 @@ def main(path, expected_path):
                 check(
                     got.dtype == np.float64 and np.array_equal(got.ravel(), want),
                     f"{at}: log/{key} differs",
+                )
+            if exp.get("diameter") is not None:
+                d = np.asarray(frame.particles.diameter)
+                check(
+                    d.shape == (n,) and np.all(d == np.float32(exp["diameter"])),
+                    f"{at}: particles/diameter {d[:3]}..., expected {exp['diameter']}",
                 )
             for key in ("time", "r_wall"):
                 got = np.asarray(frame.log["crumple/" + key]).ravel()

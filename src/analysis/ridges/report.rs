@@ -261,6 +261,7 @@ fn view_frame<'a>(
         triangles: &t.triangles,
         bead_fields,
         triangle_fields: tri_fields,
+        bead_diameter: Some(an.h()),
     }
 }
 
