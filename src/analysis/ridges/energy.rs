@@ -9,16 +9,19 @@ use super::network::{polyline, Ridge};
 use crate::Vec3;
 use std::collections::HashMap;
 
+/// Per grid cell, the (x, y, ridge id) of the samples in it.
+type Bins = HashMap<(i64, i64), Vec<(f64, f64, u32)>>;
+
 /// Points along each ridge's reference polyline at most 0.25 apart, binned in cells of side
 /// `band`.
 struct Samples {
     cell: f64,
-    bins: HashMap<(i64, i64), Vec<(f64, f64, u32)>>,
+    bins: Bins,
 }
 
 impl Samples {
     fn new(mesh: &Mesh, ridges: &[Ridge], cell: f64) -> Samples {
-        let mut bins: HashMap<(i64, i64), Vec<(f64, f64, u32)>> = HashMap::new();
+        let mut bins = Bins::new();
         for r in ridges {
             let p = polyline(&r.beads, |b| mesh.flat[b as usize]);
             let mut add = |q: Vec3| {

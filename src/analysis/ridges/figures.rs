@@ -155,6 +155,9 @@ pub fn state_figures(
     Ok(())
 }
 
+/// A fit's own interval of a quantity of a row, where it has one.
+type Interval<'a> = Option<&'a dyn Fn(&SeriesRow) -> (f64, f64)>;
+
 /// One curve of the run figures: a run's rows, or the means of a condition's runs with their
 /// standard errors (drawn as error bars).
 #[derive(Debug, Clone)]
@@ -216,7 +219,7 @@ pub fn series_figures(dir: &Path, curves: &[Curve]) -> Result<(), String> {
     // else the fit's own interval where `interval` gives one.
     let series_of = |x: &dyn Fn(&SeriesRow) -> f64,
                      y: &dyn Fn(&SeriesRow) -> f64,
-                     interval: Option<&dyn Fn(&SeriesRow) -> (f64, f64)>,
+                     interval: Interval,
                      what: &str|
      -> Vec<Series> {
         curves

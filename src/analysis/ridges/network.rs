@@ -54,6 +54,9 @@ pub struct Vertex {
     pub y: f64,
 }
 
+/// An end of a piece of ridge: (piece, whether it is the piece's last bead).
+type End = (usize, bool);
+
 /// A ridge before measurement: its beads in order and its boundary hinges.
 #[derive(Debug, Clone)]
 pub struct Path {
@@ -138,8 +141,8 @@ pub fn chains(mesh: &Mesh, dual: &Dual, facet: &[u32]) -> (Vec<Path>, HashMap<u3
         }
     }
     let mut nodes = HashMap::new();
-    for i in 0..n {
-        if adj[i].is_empty() {
+    for (i, edges) in adj.iter().enumerate() {
+        if edges.is_empty() {
             continue;
         }
         let mut f: Vec<u32> = dual
@@ -151,7 +154,7 @@ pub fn chains(mesh: &Mesh, dual: &Dual, facet: &[u32]) -> (Vec<Path>, HashMap<u3
         f.dedup();
         if dual.rim_bead[i] {
             nodes.insert(i as u32, VertexKind::Rim);
-        } else if f.len() >= 3 || adj[i].len() != 2 {
+        } else if f.len() >= 3 || edges.len() != 2 {
             nodes.insert(i as u32, VertexKind::Junction);
         }
     }
@@ -189,8 +192,7 @@ pub fn chains(mesh: &Mesh, dual: &Dual, facet: &[u32]) -> (Vec<Path>, HashMap<u3
         Path { beads, hinges }
     };
     for &s in &node_list {
-        for k in 0..adj[s as usize].len() {
-            let e = adj[s as usize][k];
+        for &e in &adj[s as usize] {
             if !used[e.1 as usize] {
                 paths.push(walk(s, e, &mut used));
             }
@@ -416,14 +418,14 @@ pub fn network(
         }
     };
     loop {
-        let ends: Vec<(usize, bool)> = pieces
+        let ends: Vec<End> = pieces
             .iter()
             .enumerate()
             .flat_map(|(k, p)| [(k, false), (k, true)].map(|e| (e, p)))
             .filter(|&((_, at_end), p)| !is_node(bead_of(p, at_end)))
             .map(|(e, _)| e)
             .collect();
-        let mut best: Option<(f64, [f64; 2], (usize, bool), (usize, bool))> = None;
+        let mut best: Option<(f64, [f64; 2], End, End)> = None;
         for (i, &e1) in ends.iter().enumerate() {
             for &e2 in &ends[i + 1..] {
                 if e1.0 == e2.0 {
@@ -459,7 +461,7 @@ pub fn network(
 
     // Joining at nodes where exactly two pieces end and continue each other.
     loop {
-        let mut at: HashMap<u32, Vec<(usize, bool)>> = HashMap::new();
+        let mut at: HashMap<u32, Vec<End>> = HashMap::new();
         for (k, p) in pieces.iter().enumerate() {
             for at_end in [false, true] {
                 let b = bead_of(p, at_end);
@@ -468,7 +470,7 @@ pub fn network(
                 }
             }
         }
-        let mut cands: Vec<(u32, (usize, bool), (usize, bool))> = at
+        let mut cands: Vec<(u32, End, End)> = at
             .into_iter()
             .filter(|(_, v)| v.len() == 2 && v[0].0 != v[1].0)
             .map(|(b, v)| (b, v[0], v[1]))
@@ -572,7 +574,7 @@ pub fn network(
 
 /// `pieces` with the two pieces of ends e1 and e2 replaced by their union (e1's piece oriented
 /// to end at e1, then e2's piece from e2 on), placed where e1's piece was.
-fn join(mut pieces: Vec<Path>, e1: (usize, bool), e2: (usize, bool)) -> Vec<Path> {
+fn join(mut pieces: Vec<Path>, e1: End, e2: End) -> Vec<Path> {
     let mut a = pieces[e1.0].clone();
     if !e1.1 {
         a.beads.reverse();
