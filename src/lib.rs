@@ -32,6 +32,7 @@ pub mod neighbor;
 pub mod par;
 pub mod rng;
 pub mod run;
+pub mod run_dir;
 pub mod sheet;
 pub mod snapshot;
 pub mod system;

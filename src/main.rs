@@ -218,6 +218,9 @@ enum ExportTarget {
         /// Output directory.
         #[arg(long)]
         out: PathBuf,
+        /// Overwrite an earlier export (data.lmp, in.crumple) in --out.
+        #[arg(long)]
+        force: bool,
         /// Export a state of this run directory instead of the initial sheet.
         #[arg(long, value_name = "RUN_DIR")]
         from: Option<PathBuf>,
@@ -523,11 +526,20 @@ fn command(command: Command) -> Result<String> {
                 ExportTarget::Lammps {
                     config,
                     out,
+                    force,
                     from,
                     step,
                     evaluate,
                 },
         } => {
+            const FILES: [&str; 2] = ["data.lmp", "in.crumple"];
+            let found: Vec<&str> = FILES.into_iter().filter(|f| out.join(f).exists()).collect();
+            anyhow::ensure!(
+                force || found.is_empty(),
+                "{} already holds an export ({}); pass --force to overwrite it, or choose another --out",
+                out.display(),
+                found.join(", ")
+            );
             let cfg = read_config(&config)?;
             let sim = Simulation::new(&cfg)?;
             let (x, v, theta_p, r_wall, at_step, what) = match &from {
@@ -590,8 +602,8 @@ fn command(command: Command) -> Result<String> {
                 Finish::Compress
             };
             for (name, body) in [
-                ("data.lmp", e.data_file()),
-                ("in.crumple", e.input_script("data.lmp", finish)),
+                (FILES[0], e.data_file()),
+                (FILES[1], e.input_script(FILES[0], finish)),
             ] {
                 let p = out.join(name);
                 crumple::io::write_atomic(&p, body.as_bytes())

@@ -32,8 +32,16 @@ pub enum RunError {
     State(#[from] StateError),
     #[error("cannot resume from {path}: {reason}")]
     Mismatch { path: PathBuf, reason: String },
-    #[error("{dir} already holds a run; continue it with `crumple run --resume {dir}`, or pass --force to overwrite it")]
-    ExistingRun { dir: PathBuf },
+    #[error("{} already holds a run ({found}); {}", .dir.display(), remedies(.dir, *.checkpoint))]
+    ExistingRun {
+        dir: PathBuf,
+        /// What was found, by name.
+        found: String,
+        /// Whether the run has a checkpoint to resume from.
+        checkpoint: bool,
+    },
+    #[error(transparent)]
+    Lock(#[from] crate::run_dir::LockError),
     #[error("the run stopped at step {step} (t = {time:.4}, R = {r_wall:.4}, D1 = {d1:.4}): {fault}.\n{advice}")]
     Diverged {
         step: u64,
@@ -43,6 +51,16 @@ pub enum RunError {
         fault: StepFault,
         advice: String,
     },
+}
+
+/// The ways on from an existing run in `dir`.
+fn remedies(dir: &Path, checkpoint: bool) -> String {
+    let d = dir.display();
+    if checkpoint {
+        format!("continue it with `crumple run --resume {d}`, or pass --force to remove crumple's files there and start afresh")
+    } else {
+        format!("it has no checkpoint to continue from with `crumple run --resume {d}`; pass --force to remove crumple's files there and start afresh")
+    }
 }
 
 /// What stops a step: the model's forces found an unusable state, or the pressure-controlled
@@ -710,6 +728,21 @@ fn checkpoint(sim: &Simulation, out: &mut Outputs, keep: usize) -> Result<PathBu
 /// Runs `cfg` into `dir` (or continues the run in `dir` with `resume`).
 pub fn run(cfg: &Config, dir: &Path, resume: bool, opts: &RunOptions) -> Result<Summary, RunError> {
     let cfg = cfg.resolve()?;
+    // The lock comes before anything is written or truncated (only the directory itself is
+    // created for it), and stays until this function returns.
+    if resume && !dir.is_dir() {
+        return Err(RunError::Mismatch {
+            path: dir.to_owned(),
+            reason: "no such run directory".into(),
+        });
+    }
+    std::fs::create_dir_all(dir).map_err(io_err(dir))?;
+    let _lock = crate::run_dir::RunLock::acquire(dir, |stale| {
+        warn!(
+            "{} holds a stale lock of {stale}, which is no longer running; taking it over",
+            dir.display()
+        )
+    })?;
     let mut resume_step = None;
     let mut sim = if resume {
         let ckpts = list_checkpoints(dir);
@@ -742,24 +775,26 @@ pub fn run(cfg: &Config, dir: &Path, resume: bool, opts: &RunOptions) -> Result<
         }
         sim
     } else {
-        if dir.join("checkpoints").exists() && !opts.force {
-            return Err(RunError::ExistingRun {
-                dir: dir.to_owned(),
-            });
-        }
         if opts.force {
-            for sub in ["checkpoints", "snapshots", "vtk"] {
-                let _ = std::fs::remove_dir_all(dir.join(sub));
+            let left = crate::run_dir::clear(dir);
+            if !left.is_empty() {
+                let names: Vec<String> = left.iter().map(|p| p.display().to_string()).collect();
+                warn!(
+                    "--force removed crumple's files from {} but left {} other file(s), not \
+                     written by crumple: {}",
+                    dir.display(),
+                    names.len(),
+                    names.join(", ")
+                );
             }
-            for f in [
-                "thermo.csv",
-                "holds.csv",
-                "levels.csv",
-                "sheet.gsd",
-                "sheet.pvd",
-                "failed.state",
-            ] {
-                let _ = std::fs::remove_file(dir.join(f));
+        } else {
+            let found = crate::run_dir::existing_output(dir);
+            if !found.is_empty() {
+                return Err(RunError::ExistingRun {
+                    dir: dir.to_owned(),
+                    found: found.join(", "),
+                    checkpoint: !list_checkpoints(dir).is_empty(),
+                });
             }
         }
         Simulation::new(&cfg)?
