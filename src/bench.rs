@@ -152,8 +152,8 @@ pub fn expand(names: &[String]) -> Result<Vec<&'static str>, BenchError> {
 
 /// The paper's model (examples/paper.toml's sheet and material) at disc radius `r0`, with the
 /// fixed default dt, wall speed 0.1 and crumple's default output: the benchmark states run one
-/// fixed step, as LAMMPS does in the comparison, so that their figures stay comparable from
-/// session to session.
+/// fixed step, as LAMMPS does in the comparison, so that their figures stay comparable over
+/// time and with LAMMPS.
 pub fn paper_config(r0: f64) -> Config {
     let text = format!(
         "[sheet]\nr0 = {r0:?}\nh = 0.9\n[material]\nk_bend = 1000.0\nplastic = false\n[wall]\nspeed = 0.1\n[stop]\nd1 = 0.5\n"

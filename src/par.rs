@@ -11,7 +11,7 @@
 //! starting on the same stretch of the beads in every sweep and taking pieces of the other's
 //! stretch when done. rayon's idle workers sleep within microseconds of a region's end, and a
 //! virtual core that sleeps is slow to wake, five times a step; measured, the team helps the
-//! short per-bead passes most (docs/performance.md, seventh session).
+//! short per-bead passes most (docs/performance.md, "The thread team").
 
 use rayon::prelude::*;
 use std::ops::Range;

@@ -476,7 +476,7 @@ impl HingeLoop<'_> {
 /// are stored and reloaded for every eight hinges, between the loads of positions and the
 /// stores of forces, and where they fell in a page depended on the caller's stack depth. At
 /// some depths the loop ran 15–25% slower (4K aliasing of loads with pending stores is the
-/// likely mechanism; docs/performance.md, fourteenth session); with the frame on a page
+/// likely mechanism; docs/performance.md, "The fused bonded loop"); with the frame on a page
 /// boundary it runs at the fast end whatever the caller.
 #[derive(Default)]
 #[repr(C, align(4096))]
