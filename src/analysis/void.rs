@@ -40,7 +40,7 @@
 //!    and z (exact under the saturation, vectorisable; each pass only where the next one, or
 //!    the count inside the wall, reads it); with wider types, 1D distance along x and
 //!    Felzenszwalb–Huttenlocher lower envelopes along y and z (the two agree, tested).
-//!    Two exact additions (ninth session; docs/density.md, "Why the small sheet converged
+//!    Two exact additions (docs/density.md, "Why the small sheet converges
 //!    slowly"): (4b, always) a voxel centre c with R − 2r_p ≤ |c| ≤ R is void if the probe that
 //!    touches the wall at (R − r_p)·ĉ is free (no bead within r_p + h/2 of it): every free
 //!    wall-touching position is a start of the probe, and the dilation of the voxel centres
@@ -67,7 +67,7 @@
 //! O(N_exposed·n_nb²) for the triples (n_nb the beads within 2(r_p + h/2) whose circle with the
 //! bead no single bead covers, a few in a sheet) and one painted probe ball per corner:
 //! 0.2–0.35 s of a paper-size snapshot's D2 below D1 = 0.3, little above (247 172 corners on the
-//! flat sheet; docs/performance.md, "Seventeenth session"). The byte grid is kept from call to
+//! flat sheet; docs/performance.md). The byte grid is kept from call to
 //! call (the largest so far, until the process ends: 2.3 × 10⁸ bytes for a flat paper-size
 //! sheet), so that a run's snapshots do not each fault in and zero a fresh one.
 //!
@@ -1615,16 +1615,16 @@ impl WallProbe {
 /// grid's reached centres stop a fraction of a voxel short of such a corner, and the probe ball
 /// there reaches deepest into the hollow, so the dilation alone misses a layer of every hollow:
 /// the larger part of the change on halving the voxel of a crumpled small sheet (docs/density.md,
-/// "Why the small sheet converged slowly"). The corners are computed exactly, for every triple
+/// "Why the small sheet converges slowly"). The corners are computed exactly, for every triple
 /// of `near` beads (those touching the wall's inside) closer than 2(r_p + h/2) to each other
 /// pairwise (the sheet's triangles and the contacts between layers) with a reached voxel centre
 /// near each; a corner inside the wall's probe sphere, farther than r_p + h/2 from every other
 /// bead and joined by a free segment to a reached voxel centre of the (2·`JOIN_REACH`)³ around
 /// it is a reached probe centre, and its probe ball is added to the void in step 4.
 ///
-/// Cost (tenth session; the same corners as the plain enumeration, tested against a brute
-/// force): the pairs (i, j) whose circle of points at r_p + h/2 from both one bead covers are
-/// dropped before their triples (five times fewer triples to try at D1 = 0.1), a corner is
+/// Cost (the same corners as the plain enumeration, tested against a brute force): the pairs
+/// (i, j) whose circle of points at r_p + h/2 from both one bead covers are dropped before their
+/// triples (five times fewer triples to try at D1 = 0.1), a corner is
 /// tested only against the beads within 2(r_p + h/2) of bead i, the last blocker first, and the
 /// buried beads are recognised by blocks of `EXPOSE_BLOCK`³ voxels without a reached one.
 fn corner_centres(
