@@ -394,7 +394,7 @@ pub fn ridges(req: &RidgesRequest) -> Result<(String, Vec<RidgeSummary>)> {
             let _ = std::fs::remove_file(&traj_tmp);
             let mut trajectory = crate::io::gsd::GsdWriter::create(&traj_tmp)?;
             for p in snapshot_paths(input)? {
-                let frame = an.load(&p, None, true)?;
+                let frame = an.load(&p, None, req.config.is_none())?;
                 let density = density_of(&an, &frame, &pressures, window, req.d2)?;
                 let r = analyze_frame(&an, &sheet, &frame, density, &req.options);
                 let dir = out.join(format!("step_{:012}", frame.state.step));
