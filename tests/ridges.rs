@@ -234,19 +234,20 @@ fn cli_on_a_gsd_frame_from_elsewhere() {
     )
     .unwrap();
     let out = dir.path().join("out");
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_crumple"))
-        .args([
-            "ridges",
-            gsd.to_str().unwrap(),
-            "--config",
-            cfg.to_str().unwrap(),
-            "--json",
-            "--no-d2",
-            "--out",
-        ])
-        .arg(&out)
-        .output()
-        .unwrap();
+    // `crumple ridges GSD --config CFG ARGS…`.
+    let ridges = |args: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_crumple"))
+            .args([
+                "ridges",
+                gsd.to_str().unwrap(),
+                "--config",
+                cfg.to_str().unwrap(),
+            ])
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    let o = ridges(&["--json", "--no-d2", "--out", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(j[0]["n_ridges"], 4, "{j}");
@@ -287,16 +288,7 @@ fn cli_on_a_gsd_frame_from_elsewhere() {
         );
     }
     // A bad option is refused by name.
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_crumple"))
-        .args([
-            "ridges",
-            gsd.to_str().unwrap(),
-            "--config",
-            cfg.to_str().unwrap(),
-            "--band=-1",
-        ])
-        .output()
-        .unwrap();
+    let o = ridges(&["--band=-1"]);
     assert!(!o.status.success());
     assert!(
         String::from_utf8_lossy(&o.stderr).contains("band = -1"),
