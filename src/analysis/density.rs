@@ -144,6 +144,32 @@ pub fn analyze_run(
     Ok(RunDensities { rows, last_section })
 }
 
+/// The pressure of `frame` (see the module doc): its level's relaxed pressure when a level of
+/// `levels` ends at its step, else the mean of the thermo rows of `pressures` within ±`window`
+/// steps, else the wall pressure of the state under `model`.
+pub fn frame_pressure(
+    model: &crate::energy::Model,
+    frame: &Frame,
+    pressures: &[(u64, f64)],
+    levels: &[(u64, f64)],
+    window: u64,
+) -> f64 {
+    let step = frame.state.step;
+    if let Some(&(_, p)) = levels.iter().find(|&&(s, _)| s == step) {
+        return p;
+    }
+    let near: Vec<f64> = pressures
+        .iter()
+        .filter(|(s, _)| s.abs_diff(step) <= window)
+        .map(|&(_, p)| p)
+        .collect();
+    if near.is_empty() {
+        model.wall.pressure(&frame.state.x)
+    } else {
+        near.iter().sum::<f64>() / near.len() as f64
+    }
+}
+
 /// The density row of one state; `pressures` are the thermo rows' (step, pressure), `levels`
 /// the pressure-controlled wall's level ends (empty otherwise). With `section`, also the void's
 /// z = 0 cross-section (the same void).
@@ -164,19 +190,7 @@ pub fn density_row(
     let model = an.model_at(frame, None);
     let x = &frame.state.x;
     let topo = &an.sheet.topology;
-    let near: Vec<f64> = pressures
-        .iter()
-        .filter(|(s, _)| s.abs_diff(step) <= opts.window)
-        .map(|&(_, p)| p)
-        .collect();
-    let level = levels.iter().find(|&&(s, _)| s == step).map(|&(_, p)| p);
-    let p = if let Some(p) = level {
-        p
-    } else if near.is_empty() {
-        model.wall.pressure(x)
-    } else {
-        near.iter().sum::<f64>() / near.len() as f64
-    };
+    let p = frame_pressure(&model, frame, pressures, levels, opts.window);
     let v = 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
     let (void, cs) = if section {
         let cs = void_cross_section(x, r, &opts.void).map_err(|e| e.to_string())?;

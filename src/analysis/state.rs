@@ -7,7 +7,6 @@ use crate::config::{d1_of, Config};
 use crate::energy::Model;
 use crate::io::load::{load_state, LoadError, LoadedState};
 use crate::sheet::Sheet;
-use crate::Vec3;
 use std::path::{Path, PathBuf};
 
 /// A config's sheet and model, built once and given state after state.
@@ -98,11 +97,6 @@ impl Analysis {
     /// P* = (P/Y)(R0/h).
     pub fn p_star(&self, p: f64) -> f64 {
         crate::config::p_star_of(&self.cfg, p)
-    }
-
-    /// The positions of `frame`.
-    pub fn x<'a>(&self, frame: &'a Frame) -> &'a [Vec3] {
-        &frame.state.x
     }
 }
 

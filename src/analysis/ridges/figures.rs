@@ -343,30 +343,19 @@ pub fn series_figures(dir: &Path, curves: &[Curve]) -> Result<(), String> {
         } else {
             String::new()
         };
-        series.push(Series::new(
-            format!("work of the wall W{tag}"),
-            by_r(&|r| r.w_wall),
-            Style::Thin,
-            k,
-        ));
-        series.push(Series::new(
-            format!("stored E_B + E_S of the sheet{tag}"),
-            by_r(&|r| r.e_sheet),
-            Style::Triangles,
-            k,
-        ));
-        series.push(Series::new(
-            format!("energy of the ridges{tag}"),
-            by_r(&|r| r.e_ridges),
-            Style::Points,
-            k,
-        ));
-        series.push(Series::new(
-            format!("N l0 eps{tag}"),
-            by_r(&|r| r.n_l0_eps),
-            Style::Dashed,
-            k,
-        ));
+        let quantities: [(&str, fn(&SeriesRow) -> f64, Style); 4] = [
+            ("work of the wall W", |r| r.w_wall, Style::Thin),
+            (
+                "stored E_B + E_S of the sheet",
+                |r| r.e_sheet,
+                Style::Triangles,
+            ),
+            ("energy of the ridges", |r| r.e_ridges, Style::Points),
+            ("N l0 eps", |r| r.n_l0_eps, Style::Dashed),
+        ];
+        for (what, f, style) in quantities {
+            series.push(Series::new(format!("{what}{tag}"), by_r(&f), style, k));
+        }
     }
     write_loglog(
         &dir.join("energy_vs_r"),

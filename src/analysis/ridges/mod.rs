@@ -165,17 +165,6 @@ impl RidgeNetwork {
         }
         (facet, ridge)
     }
-
-    /// Per hinge: the id of the ridge it belongs to, or −1.
-    pub fn hinge_ridge(&self, hinges: usize) -> Vec<i64> {
-        let mut out = vec![-1; hinges];
-        for r in self.ridges.iter().rev() {
-            for &h in &r.hinges {
-                out[h as usize] = r.id as i64;
-            }
-        }
-        out
-    }
 }
 
 /// Finds the ridge network of positions `x` on `mesh` with `fields` computed at `x`.

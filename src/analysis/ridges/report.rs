@@ -14,7 +14,9 @@ use super::figures::Curve;
 use super::pool::{pool, PooledRow};
 use super::summary::{summarize, Density, RidgeSummary};
 use super::{find_ridges, Dual, Mesh, RidgeNetwork, RidgeOptions};
-use crate::analysis::density::{density_row, snapshot_paths, step_pressures, DensityOptions};
+use crate::analysis::density::{
+    density_row, frame_pressure, snapshot_paths, step_pressures, DensityOptions,
+};
 use crate::analysis::report::serialize_csv;
 use crate::analysis::state::{run_config_of, Analysis, Frame};
 use crate::analysis::void::VoidOptions;
@@ -140,7 +142,6 @@ pub struct StateRidges {
 
 /// The ridge analysis of `frame`; `density` its D1, D2, P* as far as known.
 pub fn analyze_frame(
-    an: &Analysis,
     sheet: &Sheet,
     frame: &Frame,
     density: Density,
@@ -156,7 +157,6 @@ pub fn analyze_frame(
         density,
         opts,
     );
-    let _ = an;
     StateRidges {
         fields,
         network,
@@ -164,12 +164,14 @@ pub fn analyze_frame(
     }
 }
 
-/// D1, D2 and P* of `frame`: P* from the thermo rows near the step (`pressures`), else the wall
-/// pressure of the state; D2 only with `d2` and a known wall radius.
+/// D1, D2 and P* of `frame`: P* as `crumple analyze` has it ([`frame_pressure`]: a level's end
+/// from `levels`, else the thermo rows near the step, else the wall pressure of the state); D2
+/// only with `d2` and a known wall radius.
 pub fn density_of(
     an: &Analysis,
     frame: &Frame,
     pressures: &[(u64, f64)],
+    levels: &[(u64, f64)],
     window: u64,
     d2: bool,
 ) -> Result<Density> {
@@ -181,7 +183,7 @@ pub fn density_of(
             void: VoidOptions::for_thickness(an.h()),
             window,
         };
-        let (row, _) = density_row(an, frame, pressures, &[], &opts, false)
+        let (row, _) = density_row(an, frame, pressures, levels, &opts, false)
             .map_err(|e| anyhow::anyhow!("{}: {e}", frame.path.display()))?;
         return Ok(Density {
             r_wall: Some(r),
@@ -190,16 +192,7 @@ pub fn density_of(
             p_star: Some(row.p_star),
         });
     }
-    let near: Vec<f64> = pressures
-        .iter()
-        .filter(|(s, _)| s.abs_diff(frame.state.step) <= window)
-        .map(|&(_, p)| p)
-        .collect();
-    let p = if near.is_empty() {
-        an.model_at(frame, None).wall.pressure(&frame.state.x)
-    } else {
-        near.iter().sum::<f64>() / near.len() as f64
-    };
+    let p = frame_pressure(&an.model_at(frame, None), frame, pressures, levels, window);
     Ok(Density {
         r_wall: Some(r),
         d1: Some(an.d1(r)),
@@ -382,6 +375,12 @@ pub fn ridges(req: &RidgesRequest) -> Result<(String, Vec<RidgeSummary>)> {
             } else {
                 Vec::new()
             };
+            let levels_csv = input.join("levels.csv");
+            let levels = if levels_csv.exists() {
+                step_pressures(&levels_csv)?
+            } else {
+                Vec::new()
+            };
             let work = wall_work(&thermo);
             let window = cfg.output.thermo_every.unwrap_or(1000);
             let mut series = Vec::new();
@@ -395,8 +394,8 @@ pub fn ridges(req: &RidgesRequest) -> Result<(String, Vec<RidgeSummary>)> {
             let mut trajectory = crate::io::gsd::GsdWriter::create(&traj_tmp)?;
             for p in snapshot_paths(input)? {
                 let frame = an.load(&p, None, req.config.is_none())?;
-                let density = density_of(&an, &frame, &pressures, window, req.d2)?;
-                let r = analyze_frame(&an, &sheet, &frame, density, &req.options);
+                let density = density_of(&an, &frame, &pressures, &levels, window, req.d2)?;
+                let r = analyze_frame(&sheet, &frame, density, &req.options);
                 let dir = out.join(format!("step_{:012}", frame.state.step));
                 write_state(&dir, &an, &sheet, &frame, &r, req.figures)?;
                 let (bf, tf) = labels(&sheet, &r);
@@ -456,10 +455,11 @@ pub fn ridges(req: &RidgesRequest) -> Result<(String, Vec<RidgeSummary>)> {
                 &an,
                 &frame,
                 &pressures,
+                &[],
                 cfg.output.thermo_every.unwrap_or(1000),
                 req.d2,
             )?;
-            let r = analyze_frame(&an, &sheet, &frame, density, &req.options);
+            let r = analyze_frame(&sheet, &frame, density, &req.options);
             let stem = input
                 .file_stem()
                 .and_then(|s| s.to_str())
