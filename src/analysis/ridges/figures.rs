@@ -155,6 +155,9 @@ pub fn state_figures(
     Ok(())
 }
 
+/// A column of `series.csv`.
+type Column = fn(&SeriesRow) -> f64;
+
 /// A fit's own interval of a quantity of a row, where it has one.
 type Interval<'a> = Option<&'a dyn Fn(&SeriesRow) -> (f64, f64)>;
 
@@ -343,7 +346,7 @@ pub fn series_figures(dir: &Path, curves: &[Curve]) -> Result<(), String> {
         } else {
             String::new()
         };
-        let quantities: [(&str, fn(&SeriesRow) -> f64, Style); 4] = [
+        let quantities: [(&str, Column, Style); 4] = [
             ("work of the wall W", |r| r.w_wall, Style::Thin),
             (
                 "stored E_B + E_S of the sheet",
