@@ -139,12 +139,22 @@ enum Command {
         /// Where the overlaid figures and the fit tables go (default: the first run's analysis/).
         #[arg(long, value_name = "DIR")]
         figures: Option<PathBuf>,
-        /// Probe radius of the void's envelope (default 1).
-        #[arg(long)]
+        /// The void's probe as a fraction of each snapshot's wall radius: the ball's outer
+        /// envelope (default 0.2; docs/density.md).
+        #[arg(long, value_name = "F", conflicts_with = "probe")]
+        probe_fraction: Option<f64>,
+        /// A fixed probe radius instead (lattice units): a probe of radius 1 also enters the
+        /// ball's open pores.
+        #[arg(long, value_name = "R")]
         probe: Option<f64>,
-        /// Voxel edge of the void computation (default h/4).
+        /// Voxel edge of the void computation (default: min(h, r_p/4) for the envelope, h/4
+        /// for a fixed probe).
         #[arg(long)]
         voxel: Option<f64>,
+        /// Also the open pores a probe of this radius reaches from the wall (columns
+        /// pore_volume, v_pore_frac, d2_pores; voxel h/4, with the corners).
+        #[arg(long, value_name = "R")]
+        pores: Option<f64>,
         /// Fit the power law over this P* range (LO:HI) instead of finding it.
         #[arg(long, value_name = "LO:HI")]
         fit_range: Option<String>,
@@ -155,9 +165,13 @@ enum Command {
         /// Also recompute every snapshot's void with half the voxel (analysis/voxel_check.csv).
         #[arg(long)]
         voxel_check: bool,
-        /// Leave out the void's exact probe positions touching three beads (faster by
-        /// ≈ 0.2–0.35 s per 62k-bead snapshot below D1 = 0.3, but the void converges more
-        /// slowly with the voxel; docs/density.md).
+        /// Add the void's exact probe positions touching three beads (default with a fixed
+        /// --probe; docs/density.md).
+        #[arg(long, conflicts_with = "no_corners")]
+        corners: bool,
+        /// Leave them out (default for the envelope; faster by ≈ 0.2–0.35 s per 62k-bead
+        /// snapshot below D1 = 0.3 with --probe 1, but the void converges more slowly with the
+        /// voxel).
         #[arg(long)]
         no_corners: bool,
     },
@@ -490,13 +504,17 @@ fn command(command: Command) -> Result<String> {
         Command::Analyze {
             run_dirs,
             figures,
+            probe_fraction,
             probe,
             voxel,
+            pores,
             fit_range,
             whole_range,
             voxel_check,
+            corners,
             no_corners,
         } => {
+            use crumple::analysis::density::Probe;
             use crumple::analysis::report::{analyze, parse_range, AnalyzeOptions};
             let region = match &fit_range {
                 None => crumple::analysis::fit::Region::Auto { tol: 0.03 },
@@ -512,12 +530,26 @@ fn command(command: Command) -> Result<String> {
             text = analyze(&AnalyzeOptions {
                 run_dirs,
                 figures,
-                probe,
+                probe: match (probe, probe_fraction) {
+                    (Some(r), _) => {
+                        anyhow::ensure!(r > 0.0 && r.is_finite(), "--probe = {r}: must be > 0");
+                        Some(Probe::Absolute(r))
+                    }
+                    (None, Some(f)) => {
+                        anyhow::ensure!(
+                            f > 0.0 && f < 1.0,
+                            "--probe-fraction = {f}: must lie in (0, 1) (a fraction of the wall radius)"
+                        );
+                        Some(Probe::Relative(f))
+                    }
+                    (None, None) => None,
+                },
                 voxel,
+                pores,
                 region,
                 whole_range,
                 voxel_check,
-                corners: !no_corners,
+                corners: (corners || no_corners).then_some(corners),
                 boots: 1000,
             })?;
         }

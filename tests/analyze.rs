@@ -169,7 +169,7 @@ fn analyze_writes_density_table_and_figures() {
     assert_eq!(check.len(), 4);
     for (c, d) in check.iter().zip(&density) {
         assert_eq!(c["step"], d["step"]);
-        assert!((c["voxel"] - 0.225).abs() < 1e-12);
+        assert_eq!(c["voxel"], d["voxel"]);
         assert_eq!(c["void_volume"], d["void_volume"]);
         let rel = (c["void_volume_half"] - c["void_volume"]) / c["void_volume"];
         assert!((c["void_rel_change"] - rel).abs() < 1e-12);
@@ -180,6 +180,51 @@ fn analyze_writes_density_table_and_figures() {
         assert!((c["d2_half"] - d2).abs() < 1e-9 * d2, "{c:?}");
     }
     assert!(fig.join("whole_range.csv").exists() && fig.join("d2_vs_pstar.svg").exists());
+
+    // The envelope probe is a fixed fraction of each snapshot's wall radius; a fixed probe with
+    // the open pores at the same radius computes the same void twice; the envelope (a larger
+    // probe, 0.2 R ≥ 0.89 here) reaches less than a probe of 0.5: an opening by a larger ball
+    // lies inside the opening by a smaller one.
+    for d in &density {
+        assert!((d["probe_radius"] - 0.2 * d["r_wall"]).abs() < 1e-12, "{d:?}");
+        assert!((d["voxel"] - (0.9f64).min(d["probe_radius"] / 4.0)).abs() < 1e-12);
+        assert!(!d.contains_key("d2_pores"), "no pores column without --pores");
+    }
+    let envelope = density.clone();
+    let out = Command::new(bin)
+        .arg("analyze")
+        .arg(&run)
+        .args(["--probe", "0.5", "--pores", "0.5"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let fixed = read_table(&run.join("analysis/density.csv"));
+    for (f, e) in fixed.iter().zip(&envelope) {
+        assert_eq!(f["probe_radius"], 0.5);
+        assert!(e["probe_radius"] > 0.5);
+        assert_eq!(f["voxel"], 0.225);
+        assert_eq!(f["pore_volume"], f["void_volume"]);
+        assert_eq!(f["d2_pores"], f["d2"]);
+        assert!(
+            e["void_volume"] <= 1.02 * f["void_volume"] + 1.0,
+            "envelope {e:?} against probe 0.5 {f:?}"
+        );
+    }
+    for (opt, v, says) in [
+        ("--probe-fraction", "1.5", "(0, 1)"),
+        ("--probe", "0", "must be > 0"),
+        ("--pores", "0", "must be > 0"),
+    ] {
+        let out = Command::new(bin)
+            .arg("analyze")
+            .arg(&run)
+            .args([opt, v])
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{opt} {v}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(opt) && err.contains(says), "{err}");
+    }
 
     // Bad ranges are refused with what is allowed.
     for (opt, v) in [

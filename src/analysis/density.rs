@@ -4,7 +4,12 @@
 //! * D2 = πR0²h / (V − ΔV_void + ΔV_wedged), V = 4πR³/3: the sheet's volume over the volume the
 //!   ball really occupies — the wall's, less the void between ball and wall
 //!   ([`super::void`]), plus the bead volume wedged into the lattice's interstices, counted
-//!   twice by V otherwise ([`super::wedged`]).
+//!   twice by V otherwise ([`super::wedged`]). The void is the space between the wall and the
+//!   ball's outer envelope: the probe that sweeps it is sized with the ball, r_p = f·R
+//!   ([`Probe::Relative`], f = [`ENVELOPE_FRACTION`] by default), large enough not to enter the
+//!   ball's pores, which belong to the ball as they do for a ball measured in an experiment.
+//! * With [`DensityOptions::pores`], also the open pores: the void a small probe of fixed
+//!   radius reaches from the wall, pores inside the ball included (`pore_volume`, `d2_pores`).
 //! * P* = (P/Y)(R0/h) with P the mean of the thermo rows within ±`window` steps of the snapshot
 //!   (thermo rows average the pressure over their own interval); for the snapshot that ends a
 //!   level of the pressure-controlled wall, the level's relaxed pressure from `levels.csv` (the
@@ -33,6 +38,14 @@ pub struct DensityRow {
     pub wedged_volume: f64,
     pub wedged_pairs: usize,
     pub es_over_eb: f64,
+    /// The probe radius and voxel edge of this row's void.
+    pub probe_radius: f64,
+    pub voxel: f64,
+    /// The open-pore void of [`DensityOptions::pores`] (empty without it), its fraction of V and
+    /// the D2 it gives.
+    pub pore_volume: Option<f64>,
+    pub v_pore_frac: Option<f64>,
+    pub d2_pores: Option<f64>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -49,12 +62,69 @@ pub enum AnalysisError {
     Config(#[from] crate::config::ConfigError),
 }
 
+/// The default envelope probe as a fraction of the wall radius: the smallest of 0.1, 0.15,
+/// 0.2 and 0.35 whose D2 rises along the paper-size compressions, elastic and plastic, within
+/// their noise once the sheet has left the wall (docs/density.md, "The envelope probe").
+pub const ENVELOPE_FRACTION: f64 = 0.2;
+
+/// How the void's probe is sized.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Probe {
+    /// r_p = fraction · R of each snapshot: the envelope at one resolution relative to the ball.
+    Relative(f64),
+    /// r_p fixed, in lattice units.
+    Absolute(f64),
+}
+
 /// Options of the density analysis.
 #[derive(Debug, Clone)]
 pub struct DensityOptions {
-    pub void: VoidOptions,
+    pub probe: Probe,
+    /// Voxel edge of the void; `None`: h/4 for an absolute probe, min(h, r_p/4) for a relative
+    /// one (its cost stays bounded as the probe grows; convergence in docs/density.md).
+    pub voxel: Option<f64>,
+    /// The void's exact three-bead corners (`VoidOptions::corners`); `None`: on for an absolute
+    /// probe, off for a relative one (whose voxel error they would fix at about 5× the cost).
+    pub corners: Option<bool>,
+    /// Also the open pores a probe of this fixed radius reaches (voxel h/4, with corners).
+    pub pores: Option<f64>,
     /// Half-width (steps) of the pressure window around a snapshot.
     pub window: u64,
+}
+
+impl DensityOptions {
+    /// The envelope at the default relative probe, pressure window `window`.
+    pub fn envelope(window: u64) -> Self {
+        Self {
+            probe: Probe::Relative(ENVELOPE_FRACTION),
+            voxel: None,
+            corners: None,
+            pores: None,
+            window,
+        }
+    }
+
+    /// The void options of a snapshot with wall radius `r`, sheet thickness `h`.
+    pub fn void_at(&self, h: f64, r: f64) -> VoidOptions {
+        let mut v = VoidOptions::for_thickness(h);
+        let (rp, voxel, corners) = match self.probe {
+            Probe::Absolute(rp) => (rp, h / 4.0, true),
+            Probe::Relative(f) => (f * r, h.min(f * r / 4.0), false),
+        };
+        v.probe_radius = rp;
+        v.voxel = self.voxel.unwrap_or(voxel);
+        v.corners = self.corners.unwrap_or(corners);
+        v
+    }
+
+    /// The void options of the open-pore measure, if asked.
+    pub fn pores_at(&self, h: f64) -> Option<VoidOptions> {
+        self.pores.map(|rp| {
+            let mut v = VoidOptions::for_thickness(h);
+            v.probe_radius = rp;
+            v
+        })
+    }
 }
 
 /// (step, pressure) of every thermo row of a run.
@@ -192,14 +262,20 @@ pub fn density_row(
     let topo = &an.sheet.topology;
     let p = frame_pressure(&model, frame, pressures, levels, opts.window);
     let v = 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+    let vopts = opts.void_at(h, r);
     let (void, cs) = if section {
-        let cs = void_cross_section(x, r, &opts.void).map_err(|e| e.to_string())?;
+        let cs = void_cross_section(x, r, &vopts).map_err(|e| e.to_string())?;
         (cs.volume, Some(cs))
     } else {
-        let void = void_volume(x, r, &opts.void).map_err(|e| e.to_string())?;
+        let void = void_volume(x, r, &vopts).map_err(|e| e.to_string())?;
         (void, None)
     };
     let wedged = wedged_volume(x, &topo.triangles, h / 2.0, h / 2.0);
+    let sheet_volume = std::f64::consts::PI * r0 * r0 * h;
+    let pores = match opts.pores_at(h) {
+        Some(po) => Some(void_volume(x, r, &po).map_err(|e| e.to_string())?.void_volume),
+        None => None,
+    };
     let (e_stretch, e_bend) = (
         crate::energy::EnergyTerm::energy(&model.stretching, topo, x),
         crate::energy::EnergyTerm::energy(&model.bending, topo, x),
@@ -209,13 +285,18 @@ pub fn density_row(
         r_wall: r,
         p_star: an.p_star(p),
         d1: an.d1(r),
-        d2: std::f64::consts::PI * r0 * r0 * h / (v - void.void_volume + wedged.volume),
+        d2: sheet_volume / (v - void.void_volume + wedged.volume),
         v_void_frac: void.void_volume / v,
         v_wedged_frac: wedged.volume / v,
         void_volume: void.void_volume,
         wedged_volume: wedged.volume,
         wedged_pairs: wedged.pairs,
         es_over_eb: e_stretch / e_bend,
+        probe_radius: vopts.probe_radius,
+        voxel: vopts.voxel,
+        pore_volume: pores,
+        v_pore_frac: pores.map(|p| p / v),
+        d2_pores: pores.map(|p| sheet_volume / (v - p + wedged.volume)),
     };
     Ok((row, cs))
 }
@@ -250,8 +331,6 @@ pub fn voxel_check(
     opts: &DensityOptions,
     rows: &[DensityRow],
 ) -> Result<Vec<VoxelCheckRow>, AnalysisError> {
-    let mut half = opts.void;
-    half.voxel /= 2.0;
     let h = cfg.h();
     let r0 = cfg.sheet.r0;
     let mut out = Vec::new();
@@ -268,14 +347,19 @@ pub fn voxel_check(
             path: p.clone(),
             msg: e.to_string(),
         };
-        let full = void_volume(x, r, &opts.void).map_err(err)?;
+        let vopts = opts.void_at(h, r);
+        let half = VoidOptions {
+            voxel: vopts.voxel / 2.0,
+            ..vopts
+        };
+        let full = void_volume(x, r, &vopts).map_err(err)?;
         let fine = void_volume(x, r, &half).map_err(err)?;
         let vh = fine.void_volume;
         let d2_half = std::f64::consts::PI * r0 * r0 * h / (v - vh + row.wedged_volume);
         out.push(VoxelCheckRow {
             step: row.step,
             d1: row.d1,
-            voxel: opts.void.voxel,
+            voxel: vopts.voxel,
             void_volume: row.void_volume,
             void_volume_half: vh,
             void_rel_change: (vh - row.void_volume) / row.void_volume,

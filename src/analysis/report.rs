@@ -31,8 +31,11 @@ use std::path::{Path, PathBuf};
 pub struct AnalyzeOptions {
     pub run_dirs: Vec<PathBuf>,
     pub figures: Option<PathBuf>,
-    pub probe: Option<f64>,
+    /// The void's probe (default: the envelope, [`super::density::ENVELOPE_FRACTION`] of R).
+    pub probe: Option<super::density::Probe>,
     pub voxel: Option<f64>,
+    /// Also the open pores of a probe of this radius (`pore_volume`, `d2_pores`).
+    pub pores: Option<f64>,
     /// The power-law window (automatic or given).
     pub region: Region,
     /// The P* window of the whole-range fits; default: from the power-law window's lower end
@@ -40,8 +43,9 @@ pub struct AnalyzeOptions {
     pub whole_range: Option<(f64, f64)>,
     /// Also recompute each snapshot's void with half the voxel.
     pub voxel_check: bool,
-    /// Add the void's exact three-bead probe corners (`VoidOptions::corners`).
-    pub corners: bool,
+    /// Add the void's exact three-bead probe corners (`VoidOptions::corners`); `None`: the
+    /// probe's default ([`DensityOptions::corners`]).
+    pub corners: Option<bool>,
     /// Bootstrap resamples of every fit.
     pub boots: usize,
 }
@@ -268,20 +272,19 @@ fn fit_series(
 fn analyze_one(dir: &Path, opts: &AnalyzeOptions, text: &mut String) -> Result<RunResult> {
     let cfg = read_config(&dir.join("config.toml"))?;
     let h = cfg.h();
-    let mut void = super::void::VoidOptions::for_thickness(h);
+    let mut dopts = DensityOptions::envelope(cfg.output.thermo_every.unwrap_or(1000));
     if let Some(p) = opts.probe {
-        anyhow::ensure!(p > 0.0 && p.is_finite(), "--probe = {p}: must be > 0");
-        void.probe_radius = p;
+        dopts.probe = p;
     }
     if let Some(v) = opts.voxel {
         anyhow::ensure!(v > 0.0 && v.is_finite(), "--voxel = {v}: must be > 0");
-        void.voxel = v;
+        dopts.voxel = Some(v);
     }
-    void.corners = opts.corners;
-    let dopts = DensityOptions {
-        void,
-        window: cfg.output.thermo_every.unwrap_or(1000),
-    };
+    if let Some(p) = opts.pores {
+        anyhow::ensure!(p > 0.0 && p.is_finite(), "--pores = {p}: must be > 0");
+        dopts.pores = Some(p);
+    }
+    dopts.corners = opts.corners;
     let RunDensities { rows, last_section } = analyze_run(dir, &cfg, &dopts)?;
     let out = dir.join("analysis");
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
@@ -293,11 +296,8 @@ fn analyze_one(dir: &Path, opts: &AnalyzeOptions, text: &mut String) -> Result<R
         Some((path, cs)) if path == last => (rows.last().map_or(0, |r| r.step), cs),
         _ => {
             let st = crate::evaluate::load_state(&last, None)?;
-            let cs = super::void::void_cross_section(
-                &st.x,
-                st.r_wall.unwrap_or(cfg.wall.r_start.unwrap_or(1.0)),
-                &dopts.void,
-            )
+            let r = st.r_wall.unwrap_or(cfg.wall.r_start.unwrap_or(1.0));
+            let cs = super::void::void_cross_section(&st.x, r, &dopts.void_at(h, r))
             .map_err(|e| anyhow::anyhow!("{}: {e}", last.display()))?;
             (st.step, cs)
         }
@@ -338,9 +338,7 @@ fn analyze_one(dir: &Path, opts: &AnalyzeOptions, text: &mut String) -> Result<R
         serialize_csv(&path, &check)?;
         let _ = writeln!(
             text,
-            "voxel check (voxel {} -> {}) -> {}",
-            dopts.void.voxel,
-            dopts.void.voxel / 2.0,
+            "voxel check (each row's voxel -> half of it) -> {}",
             path.display()
         );
         let _ = writeln!(
@@ -1017,7 +1015,8 @@ mod tests {
             figures: None,
             probe: None,
             voxel: None,
-            corners: false,
+            pores: None,
+            corners: Some(false),
             region: Region::Auto { tol: 0.03 },
             whole_range,
             voxel_check: false,

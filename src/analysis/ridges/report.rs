@@ -19,7 +19,6 @@ use crate::analysis::density::{
 };
 use crate::analysis::report::serialize_csv;
 use crate::analysis::state::{run_config_of, Analysis, Frame};
-use crate::analysis::void::VoidOptions;
 use crate::config::read_resolved;
 use crate::io::frame::{Field, Frame as ViewFrame};
 use anyhow::{Context, Result};
@@ -179,10 +178,7 @@ pub fn density_of(
         return Ok(Density::default());
     };
     if d2 {
-        let opts = DensityOptions {
-            void: VoidOptions::for_thickness(an.h()),
-            window,
-        };
+        let opts = DensityOptions::envelope(window);
         let (row, _) = density_row(an, frame, pressures, levels, &opts, false)
             .map_err(|e| anyhow::anyhow!("{}: {e}", frame.path.display()))?;
         return Ok(Density {
