@@ -25,6 +25,13 @@ struct Cli {
     command: Command,
 }
 
+/// The power-law window rules of `crumple analyze`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum WindowRule {
+    Low,
+    Widest,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Run a simulation (or continue one with --resume DIR).
@@ -140,7 +147,7 @@ enum Command {
         #[arg(long, value_name = "DIR")]
         figures: Option<PathBuf>,
         /// The void's probe as a fraction of each snapshot's wall radius: the ball's outer
-        /// envelope (default 0.2; docs/density.md).
+        /// envelope (default 0.35; docs/density.md).
         #[arg(long, value_name = "F", conflicts_with = "probe")]
         probe_fraction: Option<f64>,
         /// A fixed probe radius instead (lattice units): a probe of radius 1 also enters the
@@ -158,6 +165,11 @@ enum Command {
         /// Fit the power law over this P* range (LO:HI) instead of finding it.
         #[arg(long, value_name = "LO:HI")]
         fit_range: Option<String>,
+        /// How the power-law window is found: `low`, the low-density power law above the start
+        /// transient, where the local exponent has settled (default), or `widest`, the widest
+        /// straight stretch (docs/density.md).
+        #[arg(long, value_enum, default_value_t = WindowRule::Low)]
+        window: WindowRule,
         /// Fit the whole-range forms over this P* range (default: from the power-law window's
         /// lower end to the highest P*).
         #[arg(long, value_name = "LO:HI")]
@@ -509,6 +521,7 @@ fn command(command: Command) -> Result<String> {
             voxel,
             pores,
             fit_range,
+            window,
             whole_range,
             voxel_check,
             corners,
@@ -517,7 +530,10 @@ fn command(command: Command) -> Result<String> {
             use crumple::analysis::density::Probe;
             use crumple::analysis::report::{analyze, parse_range, AnalyzeOptions};
             let region = match &fit_range {
-                None => crumple::analysis::fit::Region::Auto { tol: 0.03 },
+                None => match window {
+                    WindowRule::Low => crumple::analysis::fit::Region::low(),
+                    WindowRule::Widest => crumple::analysis::fit::Region::Auto { tol: 0.03 },
+                },
                 Some(r) => {
                     let (lo, hi) = parse_range("--fit-range", r)?;
                     crumple::analysis::fit::Region::Given { lo, hi }

@@ -183,10 +183,11 @@ fn analyze_writes_density_table_and_figures() {
 
     // The envelope probe is a fixed fraction of each snapshot's wall radius; a fixed probe with
     // the open pores at the same radius computes the same void twice; the envelope (a larger
-    // probe, 0.2 R ≥ 0.89 here) reaches less than a probe of 0.5: an opening by a larger ball
+    // probe, 0.35 R ≥ 1.5 here) reaches less than a probe of 0.5: an opening by a larger ball
     // lies inside the opening by a smaller one.
     for d in &density {
-        assert!((d["probe_radius"] - 0.2 * d["r_wall"]).abs() < 1e-12, "{d:?}");
+        let f = crumple::analysis::density::ENVELOPE_FRACTION;
+        assert!((d["probe_radius"] - f * d["r_wall"]).abs() < 1e-12, "{d:?}");
         assert!((d["voxel"] - (0.9f64).min(d["probe_radius"] / 4.0)).abs() < 1e-12);
         assert!(!d.contains_key("d2_pores"), "no pores column without --pores");
     }

@@ -62,10 +62,10 @@ pub enum AnalysisError {
     Config(#[from] crate::config::ConfigError),
 }
 
-/// The default envelope probe as a fraction of the wall radius: the smallest of 0.1, 0.15,
-/// 0.2 and 0.35 whose D2 rises along the paper-size compressions, elastic and plastic, within
-/// their noise once the sheet has left the wall (docs/density.md, "The envelope probe").
-pub const ENVELOPE_FRACTION: f64 = 0.2;
+/// The default envelope probe as a fraction of the wall radius: the smallest of 0.1, 0.15, 0.2,
+/// 0.25, 0.3 and 0.35 whose D2 never falls by more than 5% below its running maximum along the
+/// paper-size compressions, elastic and plastic (docs/density.md, "The envelope probe").
+pub const ENVELOPE_FRACTION: f64 = 0.35;
 
 /// How the void's probe is sized.
 #[derive(Debug, Clone, Copy, PartialEq)]

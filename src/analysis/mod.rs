@@ -7,6 +7,7 @@ pub mod fit;
 pub mod plot;
 pub mod report;
 pub mod ridges;
+pub mod slopes;
 pub mod state;
 pub mod void;
 pub mod wedged;

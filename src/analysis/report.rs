@@ -1002,6 +1002,33 @@ pub fn analyze(opts: &AnalyzeOptions) -> Result<String> {
             }
         }
     }
+
+    // The local exponents of D1 and D2 with the power-law windows.
+    let window = |r: &RunResult, names: &[&str]| {
+        names.iter().find_map(|n| {
+            r.fits
+                .iter()
+                .find(|f| f.name == *n)
+                .and_then(|f| f.power.as_ref().map(|p| (p.p_min, p.p_max)))
+        })
+    };
+    let curves: Vec<super::slopes::RunCurves> = results
+        .iter()
+        .map(|r| super::slopes::RunCurves {
+            label: &r.label,
+            d1: r.work.iter().map(|w| (w.p_star, w.d1)).collect(),
+            d2: r.rows.iter().map(|x| (x.p_star, x.d2)).collect(),
+            d1_window: window(r, &["d1_thermo", "d1"]),
+            d2_window: window(r, &["d2"]),
+        })
+        .collect();
+    let half_width = match opts.region {
+        Region::Low { half_width, .. } => half_width,
+        _ => super::fit::local_slope::HALF_WIDTH,
+    };
+    text.push_str(&super::slopes::write_local_slopes(
+        &fig_dir, &curves, half_width,
+    )?);
     Ok(text)
 }
 

@@ -56,8 +56,24 @@ pub struct PowerLaw {
 /// How to choose the window.
 #[derive(Debug, Clone, Copy)]
 pub enum Region {
+    /// The widest straight stretch (see the module doc).
     Auto { tol: f64 },
+    /// The low-density power law above the start transient ([`super::local_slope`]).
+    Low {
+        half_width: f64,
+        end_fraction: f64,
+    },
     Given { lo: f64, hi: f64 },
+}
+
+impl Region {
+    /// The low-density rule with its default neighbourhood and end fraction.
+    pub fn low() -> Region {
+        Region::Low {
+            half_width: super::local_slope::HALF_WIDTH,
+            end_fraction: super::local_slope::END_FRACTION,
+        }
+    }
 }
 
 /// α from the exponent s of D ~ P*^s (D ~ P*^{3α/(1+2α)}); the one conversion of the crate.
@@ -73,19 +89,34 @@ pub fn fit_power_law(
     boots: usize,
     seed: u64,
 ) -> Option<PowerLaw> {
+    let automatic = !matches!(region, Region::Given { .. });
     let mut pts: Vec<(f64, f64)> = points
         .iter()
         .filter(|(p, d)| *p > 0.0 && *d > 0.0 && p.is_finite() && d.is_finite())
         .map(|&(p, d)| (p.ln(), d.ln()))
         .collect();
     pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    // The points of a given P* range, with a hair's tolerance so that a window's own ends
+    // (P* = exp(ln P*)) are inside it.
+    let given = |lo: f64, hi: f64| {
+        let (l, h) = (lo.ln() - 1e-12, hi.ln() + 1e-12);
+        let i = pts.iter().position(|p| p.0 >= l)?;
+        let j = pts.iter().rposition(|p| p.0 <= h)? + 1;
+        (j >= i + MIN_POINTS).then_some((i, j))
+    };
     let (i, j) = match region {
-        Region::Given { lo, hi } => {
-            // A hair's tolerance, so that a window's own ends (P* = exp(ln P*)) are inside it.
-            let (l, h) = (lo.ln() - 1e-12, hi.ln() + 1e-12);
-            let i = pts.iter().position(|p| p.0 >= l)?;
-            let j = pts.iter().rposition(|p| p.0 <= h)? + 1;
-            (j >= i + MIN_POINTS).then_some((i, j))?
+        Region::Given { lo, hi } => given(lo, hi)?,
+        Region::Low {
+            half_width,
+            end_fraction,
+        } => {
+            let (lo, hi) = super::local_slope::low_density_window(
+                points,
+                half_width,
+                end_fraction,
+                MIN_POINTS,
+            )?;
+            given(lo, hi)?
         }
         Region::Auto { tol } => {
             let mut best: Option<(f64, usize, usize)> = None;
@@ -133,7 +164,7 @@ pub fn fit_power_law(
         p_max: w[w.len() - 1].0.exp(),
         n: w.len(),
         rms,
-        automatic: matches!(region, Region::Auto { .. }),
+        automatic,
     })
 }
 
