@@ -186,7 +186,7 @@ fn fit_series(
                 if f.automatic { "found automatically" } else { "given" }, f.rms
             );
             // (D2 falls before it rises: its power law can only be the upper part.)
-            if f.automatic && !falls_first && upper_half(fit_points, f.p_min) {
+            if matches!(opts.region, Region::Auto { .. }) && !falls_first && upper_half(fit_points, f.p_min) {
                 let _ = writeln!(
                     text,
                     "{name}: note: that window lies in the upper half of the series' ln P* range, where a curve bends towards its maximal density: it is the widest one power law within the tolerance, not a low-pressure one; --fit-range LO:HI fits a given window"
