@@ -17,9 +17,12 @@
 //! [`sheet`] builds the disc and its topology; [`energy`] holds one file per energy term behind
 //! the [`energy::EnergyTerm`] trait; [`neighbor`] is the cell/Verlet search; [`integrate`] holds
 //! the Langevin integrator and the wall protocol; [`io`] the file formats; [`run`] drives a
-//! simulation; [`config`] parses and validates input.
+//! simulation ([`batch`]: status lines, signals, resume-or-start); [`config`] parses and
+//! validates input, [`overrides`] applies `KEY=VALUE` changes to it; [`study`] runs the product
+//! of a study's axes, locally or on Slurm.
 
 pub mod analysis;
+pub mod batch;
 pub mod bench;
 pub mod build;
 pub mod config;
@@ -29,12 +32,14 @@ pub mod integrate;
 pub mod io;
 pub mod moduli;
 pub mod neighbor;
+pub mod overrides;
 pub mod par;
 pub mod rng;
 pub mod run;
 pub mod run_dir;
 pub mod sheet;
 pub mod snapshot;
+pub mod study;
 pub mod system;
 
 /// 3-vectors in double precision, used everywhere for positions, velocities and forces.

@@ -6,7 +6,7 @@ use crumple::analysis::ridges::RidgeOptions;
 use crumple::config::read_resolved as read_config;
 use crumple::evaluate::{evaluate, load_state};
 use crumple::io::lammps::{Export, Finish};
-use crumple::run::{describe, find_state, run, RunOptions, Simulation};
+use crumple::run::{describe, find_state, Simulation};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -38,11 +38,49 @@ enum Command {
         #[arg(long, value_name = "DIR")]
         resume: Option<PathBuf>,
         /// Overwrite an existing run in --out.
-        #[arg(long)]
+        #[arg(long, conflicts_with = "resume_or_start")]
         force: bool,
-        /// No progress bar.
+        /// No progress bar (and no status lines).
         #[arg(long)]
         quiet: bool,
+        /// Change a key of CONFIG before it is resolved (repeatable): KEY=VALUE with KEY a dotted
+        /// config key (material.k_bend, dynamics.seed, wall.speed) and VALUE a TOML value.
+        #[arg(long = "set", value_name = "KEY=VALUE", conflicts_with = "resume")]
+        sets: Vec<String>,
+        /// With --out: resume the unfinished run of the same config there, do nothing if it
+        /// finished, start if the directory is empty; refuse a run of another config.
+        #[arg(long, requires = "out", conflicts_with = "resume")]
+        resume_or_start: bool,
+        /// Off a terminal, a status line every SECONDS (default 30; 0: none).
+        #[arg(long, value_name = "SECONDS")]
+        status_every: Option<f64>,
+    },
+    /// Run a study: the product of a study file's axes over a base config, locally (as many
+    /// runs at once as the cores allow) or as a Slurm array (--slurm), then its analyses
+    /// (docs/study.md).
+    Study {
+        /// The study file (not needed with --collect).
+        #[arg(required_unless_present = "collect")]
+        study: Option<PathBuf>,
+        /// The study directory.
+        #[arg(long, required_unless_present = "collect")]
+        out: Option<PathBuf>,
+        /// Runs at once (default: as many as the cores, at most the runs); each gets
+        /// --threads / jobs threads.
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Write DIR/slurm/array.sbatch, collect.sbatch and submit.sh instead of running.
+        #[arg(long, conflicts_with_all = ["task", "collect"])]
+        slurm: bool,
+        /// Run only run number N of the study (0-based; an array task), resumably.
+        #[arg(long, value_name = "N", conflicts_with = "collect")]
+        task: Option<usize>,
+        /// Gather the runs' statuses and do the analyses of the study in DIR.
+        #[arg(long, value_name = "DIR", conflicts_with_all = ["study", "out"])]
+        collect: Option<PathBuf>,
+        /// Status lines of the runs in their logs every SECONDS (default 30; 0: none).
+        #[arg(long, value_name = "SECONDS")]
+        status_every: Option<f64>,
     },
     /// Print counts, moduli, time-step estimate and expected memory, without running.
     Info {
@@ -255,6 +293,25 @@ fn write_forces(path: &Path, f: &[crumple::Vec3]) -> Result<()> {
         .with_context(|| format!("cannot write {}", path.display()))
 }
 
+/// An option in seconds as a duration.
+fn seconds(name: &str, s: Option<f64>) -> Result<Option<std::time::Duration>> {
+    s.map(|s| {
+        anyhow::ensure!(
+            s >= 0.0 && s.is_finite(),
+            "{name} = {s}: must be a number of seconds ≥ 0"
+        );
+        Ok(std::time::Duration::from_secs_f64(s))
+    })
+    .transpose()
+}
+
+/// The --threads given, if any (the study shares them out among its runs).
+fn threads_given() -> Option<usize> {
+    THREADS.get().copied().flatten()
+}
+
+static THREADS: std::sync::OnceLock<Option<usize>> = std::sync::OnceLock::new();
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     tracing_subscriber::fmt()
@@ -263,6 +320,7 @@ fn main() -> ExitCode {
                 .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
         )
         .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .with_target(false)
         .init();
     match real_main(cli) {
@@ -272,8 +330,23 @@ fn main() -> ExitCode {
             ExitCode::SUCCESS
         }
         Err(e) => {
-            eprintln!("error: {e:#}");
-            ExitCode::from(2)
+            // A run stopped by SIGTERM or SIGINT wrote its checkpoint: 128 + the signal.
+            let interrupted = e.chain().any(|c| {
+                matches!(
+                    c.downcast_ref::<crumple::run::RunError>(),
+                    Some(crumple::run::RunError::Interrupted { .. })
+                ) || c.downcast_ref::<crumple::study::Interrupted>().is_some()
+            });
+            match crumple::batch::Signals::last().filter(|_| interrupted) {
+                Some(sig) => {
+                    eprintln!("{e:#}");
+                    ExitCode::from(crumple::batch::exit_status(sig))
+                }
+                None => {
+                    eprintln!("error: {e:#}");
+                    ExitCode::from(2)
+                }
+            }
         }
     }
 }
@@ -282,6 +355,7 @@ fn main() -> ExitCode {
 /// as in `crumple info X | head -1`, is not an error).
 fn real_main(cli: Cli) -> Result<String> {
     let mut pool = rayon::ThreadPoolBuilder::new();
+    let _ = THREADS.set(cli.threads);
     if let Some(n) = cli.threads {
         anyhow::ensure!(n >= 1, "--threads = 0: must be ≥ 1");
         pool = pool.num_threads(n);
@@ -300,22 +374,78 @@ fn command(command: Command) -> Result<String> {
             resume,
             force,
             quiet,
+            sets,
+            resume_or_start,
+            status_every,
         } => {
-            let opts = RunOptions {
-                progress: !quiet,
-                force,
-            };
-            let (cfg, dir, resuming) = match (config, out, resume) {
-                (_, _, Some(dir)) => (read_config(&dir.join("config.toml"))?, dir, true),
-                (Some(c), Some(o), None) => (read_config(&c)?, o, false),
+            use crumple::batch::{run_batch, Mode, Outcome};
+            let sets = sets
+                .iter()
+                .map(|s| crumple::overrides::Set::parse(s))
+                .collect::<Result<Vec<_>, _>>()?;
+            let (cfg, dir, mode) = match (config, out, resume) {
+                (_, _, Some(dir)) => (read_config(&dir.join("config.toml"))?, dir, Mode::Resume),
+                (Some(c), Some(o), None) => (
+                    crumple::overrides::read_resolved_with(&c, &sets)?,
+                    o,
+                    if resume_or_start {
+                        Mode::ResumeOrStart
+                    } else {
+                        Mode::New { force }
+                    },
+                ),
                 (Some(_), None, None) => anyhow::bail!("--out DIR is required for a new run"),
                 (None, _, None) => anyhow::bail!("give a CONFIG file (or --resume DIR)"),
             };
-            let s = run(&cfg, &dir, resuming, &opts)?;
-            let _ = writeln!(text,
-                "finished: {} steps, {} beads, R = {:.4}, D1 = {:.4}, P* = {:.4e}, {:.1} s ({:.3e} bead-steps/s) -> {}",
-                s.steps, s.beads, s.r_wall, s.d1, s.p_star, s.seconds, s.bead_steps_per_s, dir.display()
-            );
+            let every = seconds("--status-every", status_every)?;
+            match run_batch(&cfg, &dir, mode, quiet, every)? {
+                Outcome::Ran(s) => {
+                    let _ = writeln!(text,
+                        "finished: {} steps, {} beads, R = {:.4}, D1 = {:.4}, P* = {:.4e}, {:.1} s ({:.3e} bead-steps/s) -> {}",
+                        s.steps, s.beads, s.r_wall, s.d1, s.p_star, s.seconds, s.bead_steps_per_s, dir.display()
+                    );
+                }
+                Outcome::AlreadyFinished { step } => {
+                    let _ = writeln!(
+                        text,
+                        "{} holds this config's run, finished at step {step}: nothing to do",
+                        dir.display()
+                    );
+                }
+            }
+        }
+        Command::Study {
+            study,
+            out,
+            jobs,
+            slurm,
+            task,
+            collect,
+            status_every,
+        } => {
+            use crumple::study;
+            let every = seconds("--status-every", status_every)?;
+            let exe = std::env::current_exe().context("cannot find the crumple binary")?;
+            text = match (collect, study, out) {
+                (Some(dir), _, _) => study::collect(&dir)?,
+                (None, Some(file), Some(dir)) => {
+                    let plan = study::Study::load(&file, &dir)?;
+                    match (slurm, task) {
+                        (true, _) => study::slurm::write(&plan, &exe)?,
+                        (false, Some(n)) => study::run_task(&plan, n, every)?,
+                        (false, None) => study::local::run_all(
+                            &plan,
+                            &study::local::Options {
+                                exe,
+                                jobs,
+                                threads: threads_given(),
+                                status_every: every,
+                            },
+                        )?,
+                    }
+                }
+                _ => anyhow::bail!("give STUDY.toml --out DIR, or --collect DIR"),
+            };
         }
         Command::Info { config, json } => {
             let cfg = read_config(&config)?;

@@ -42,6 +42,13 @@ pub enum RunError {
     },
     #[error(transparent)]
     Lock(#[from] crate::run_dir::LockError),
+    #[error("{reason}: stopped at step {step}, checkpoint {}; continue with `crumple run --resume {}`", .checkpoint.display(), .dir.display())]
+    Interrupted {
+        reason: String,
+        step: u64,
+        checkpoint: PathBuf,
+        dir: PathBuf,
+    },
     #[error("the run stopped at step {step} (t = {time:.4}, R = {r_wall:.4}, D1 = {d1:.4}): {fault}.\n{advice}")]
     Diverged {
         step: u64,
@@ -637,6 +644,22 @@ pub struct RunOptions {
     pub force: bool,
 }
 
+/// A watcher of the step loop (status lines and signals, [`crate::batch`]): told of every step;
+/// a reason it returns stops the run, which then writes a checkpoint and returns
+/// [`RunError::Interrupted`].
+pub trait Monitor {
+    fn after_step(&mut self, sim: &Simulation) -> Option<String>;
+}
+
+/// The monitor that watches nothing.
+pub struct Unwatched;
+
+impl Monitor for Unwatched {
+    fn after_step(&mut self, _: &Simulation) -> Option<String> {
+        None
+    }
+}
+
 struct Outputs {
     dir: PathBuf,
     thermo: Table,
@@ -727,6 +750,17 @@ fn checkpoint(sim: &Simulation, out: &mut Outputs, keep: usize) -> Result<PathBu
 
 /// Runs `cfg` into `dir` (or continues the run in `dir` with `resume`).
 pub fn run(cfg: &Config, dir: &Path, resume: bool, opts: &RunOptions) -> Result<Summary, RunError> {
+    run_watched(cfg, dir, resume, opts, &mut Unwatched)
+}
+
+/// [`run`] with a [`Monitor`] told of every step.
+pub fn run_watched(
+    cfg: &Config,
+    dir: &Path,
+    resume: bool,
+    opts: &RunOptions,
+    monitor: &mut dyn Monitor,
+) -> Result<Summary, RunError> {
     let cfg = cfg.resolve()?;
     // The lock comes before anything is written or truncated (only the directory itself is
     // created for it), and stays until this function returns.
@@ -1079,6 +1113,19 @@ pub fn run(cfg: &Config, dir: &Path, resume: bool, opts: &RunOptions) -> Result<
         }
         if step % checkpoint_every == 0 || done {
             last_ckpt = Some(checkpoint(&sim, &mut out, keep)?);
+        }
+        if let Some(reason) = (!done).then(|| monitor.after_step(&sim)).flatten() {
+            bar.abandon();
+            let checkpoint = match &last_ckpt {
+                Some(p) if step % checkpoint_every == 0 => p.clone(),
+                _ => checkpoint(&sim, &mut out, keep)?,
+            };
+            return Err(RunError::Interrupted {
+                reason,
+                step,
+                checkpoint,
+                dir: dir.to_owned(),
+            });
         }
         if step % 64 == 0 {
             // An adaptive dt changes the steps left: the bar follows (speed mode; pressure

@@ -216,6 +216,11 @@ impl std::fmt::Display for Owner {
     }
 }
 
+/// The owner named by the lock file of `dir`, if there is one.
+pub fn lock_owner(dir: &Path) -> Option<Owner> {
+    Owner::parse(&std::fs::read_to_string(dir.join(LOCK_FILE)).ok()?)
+}
+
 /// The host name, where it can be read (Linux), else empty.
 fn host_name() -> String {
     std::fs::read_to_string("/proc/sys/kernel/hostname")

@@ -46,7 +46,7 @@ pub struct RidgesRequest {
 }
 
 /// A row of `series.csv`: one snapshot of a run.
-#[derive(Debug, Clone, Default, Serialize)]
+#[derive(Debug, Clone, Default, Serialize, serde::Deserialize)]
 pub struct SeriesRow {
     pub step: u64,
     pub r_wall: f64,
@@ -486,35 +486,65 @@ pub fn ridges(req: &RidgesRequest) -> Result<(String, Vec<RidgeSummary>)> {
             Some(o) => o.clone(),
             None => PathBuf::from("ridges_pooled"),
         };
-        std::fs::create_dir_all(&dir)
-            .with_context(|| format!("cannot create {}", dir.display()))?;
-        let mut rows = Vec::new();
-        let mut curves = Vec::new();
-        for (_, label, runs) in &conditions {
-            let pooled = pool(runs);
-            rows.extend(pooled.iter().map(|p| PooledRow::of(label, p)));
-            curves.push(Curve {
-                label: match runs.len() {
-                    1 => format!("{label} (1 run)"),
-                    n => format!("{label} ({n} runs)"),
-                },
-                rows: pooled.iter().map(|p| p.mean.clone()).collect(),
-                se: (runs.len() > 1).then(|| pooled.iter().map(|p| p.se.clone()).collect()),
-            });
-        }
-        serialize_csv(&dir.join("pooled.csv"), &rows)?;
-        if req.figures {
-            super::figures::series_figures(&dir, &curves)
-                .map_err(|e| anyhow::anyhow!("{}: {e}", dir.display()))?;
-        }
-        let _ = writeln!(
-            text,
-            "{} conditions pooled -> {}",
-            conditions.len(),
-            dir.join("pooled.csv").display()
-        );
+        text.push_str(&write_pooled(&dir, &conditions, req.figures)?);
     }
     Ok((text, all))
+}
+
+/// Runs of one condition: its key, its label and each run's series.
+pub type Condition = (String, String, Vec<Vec<SeriesRow>>);
+
+/// `pooled.csv` (and with `figures` the pooled figures) of `conditions` in `dir`; returns what
+/// to print.
+pub fn write_pooled(dir: &Path, conditions: &[Condition], figures: bool) -> Result<String> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let mut rows = Vec::new();
+    let mut curves = Vec::new();
+    for (_, label, runs) in conditions {
+        let pooled = pool(runs);
+        rows.extend(pooled.iter().map(|p| PooledRow::of(label, p)));
+        curves.push(Curve {
+            label: match runs.len() {
+                1 => format!("{label} (1 run)"),
+                n => format!("{label} ({n} runs)"),
+            },
+            rows: pooled.iter().map(|p| p.mean.clone()).collect(),
+            se: (runs.len() > 1).then(|| pooled.iter().map(|p| p.se.clone()).collect()),
+        });
+    }
+    serialize_csv(&dir.join("pooled.csv"), &rows)?;
+    if figures {
+        super::figures::series_figures(dir, &curves)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", dir.display()))?;
+    }
+    Ok(format!(
+        "{} conditions pooled -> {}\n",
+        conditions.len(),
+        dir.join("pooled.csv").display()
+    ))
+}
+
+/// The pooled ridge series of run directories whose ridges were found before (their
+/// `analysis/ridges/series.csv`), by condition (the config but for the seed), into `dir`.
+pub fn pool_runs(run_dirs: &[PathBuf], dir: &Path, figures: bool) -> Result<String> {
+    let mut conditions: Vec<Condition> = Vec::new();
+    for run in run_dirs {
+        let cfg = read_resolved(&run.join("config.toml"))?;
+        let an = Analysis::new(&cfg)?;
+        let path = run.join("analysis").join("ridges").join("series.csv");
+        let mut r = csv::Reader::from_path(&path)
+            .with_context(|| format!("cannot read {}", path.display()))?;
+        let series = r
+            .deserialize()
+            .collect::<Result<Vec<SeriesRow>, _>>()
+            .with_context(|| format!("{}", path.display()))?;
+        let key = condition_key(&an);
+        match conditions.iter_mut().find(|c| c.0 == key) {
+            Some(c) => c.2.push(series),
+            None => conditions.push((key, condition_label(&an), vec![series])),
+        }
+    }
+    write_pooled(dir, &conditions, figures)
 }
 
 /// What tells conditions apart: the resolved config with the seed set to 0.
