@@ -253,6 +253,8 @@ pub fn run_task(
             study.runs.len()
         )
     })?;
+    // Caught from here on: a signal before the run's loop stops it at its first step.
+    crate::batch::Signals::install()?;
     study.create_dirs()?;
     let dir = study.run_dir(r);
     let status_file = study.status_file(r);

@@ -118,3 +118,74 @@ pub fn run_killed_and_resumed(
     assert!(resume_cli(bin, out, 1), "the last resume failed");
     kills
 }
+
+/// Every output file of a run directory, by relative path: thermo.csv, holds.csv, config.toml,
+/// the state snapshots, the VTK frames and .pvd, the GSD frames chunk by chunk (a resumed file may
+/// place its index elsewhere) and the last checkpoint (how many older ones survive depends on
+/// where a run was interrupted).
+pub fn run_outputs(dir: &std::path::Path) -> Vec<(String, Vec<u8>)> {
+    let mut v = Vec::new();
+    for name in ["thermo.csv", "holds.csv", "config.toml", "sheet.pvd"] {
+        v.push((name.to_string(), std::fs::read(dir.join(name)).unwrap()));
+    }
+    for sub in ["snapshots", "vtk"] {
+        let mut files: Vec<std::path::PathBuf> = std::fs::read_dir(dir.join(sub))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        files.sort();
+        for p in files {
+            v.push((
+                format!("{sub}/{}", p.file_name().unwrap().to_string_lossy()),
+                std::fs::read(&p).unwrap(),
+            ));
+        }
+    }
+    let gsd = crumple::io::gsd::GsdReader::open(&dir.join("sheet.gsd")).unwrap();
+    for frame in 0..gsd.frames() {
+        for name in gsd.chunk_names(frame) {
+            let c = gsd.chunk(frame, name).unwrap();
+            v.push((format!("sheet.gsd frame {frame} {name}"), c.bytes.clone()));
+        }
+    }
+    let last = crumple::run::list_checkpoints(dir)
+        .pop()
+        .expect("a checkpoint");
+    v.push(("last checkpoint".into(), std::fs::read(last).unwrap()));
+    v
+}
+
+/// The run directories `a` and `b` hold the same outputs, byte for byte ([`run_outputs`]).
+pub fn assert_same_outputs(a: &std::path::Path, b: &std::path::Path) {
+    let (oa, ob) = (run_outputs(a), run_outputs(b));
+    let names = |o: &[(String, Vec<u8>)]| o.iter().map(|(n, _)| n.clone()).collect::<Vec<_>>();
+    assert_eq!(names(&oa), names(&ob));
+    for ((name, x), (_, y)) in oa.iter().zip(&ob) {
+        assert!(
+            x == y,
+            "{name} differs between {} and {}",
+            a.display(),
+            b.display()
+        );
+    }
+    assert!(oa.len() > 5, "too few outputs to compare");
+}
+
+/// Sends SIGTERM to the process `pid`.
+pub fn sigterm(pid: u32) {
+    // SAFETY: kill(2) has no memory effects; the pid is a child not yet reaped.
+    let r = unsafe { libc::kill(pid as libc::pid_t, libc::SIGTERM) };
+    assert_eq!(r, 0, "kill({pid}, SIGTERM) failed");
+}
+
+/// Waits until `done()` holds, polling every 20 ms, for at most `timeout`; whether it held.
+pub fn wait_until(timeout: std::time::Duration, mut done: impl FnMut() -> bool) -> bool {
+    let t0 = std::time::Instant::now();
+    while t0.elapsed() < timeout {
+        if done() {
+            return true;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    done()
+}
