@@ -45,8 +45,8 @@ pub fn run_all(study: &Study, opts: &Options) -> Result<String> {
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
         .max(1);
-    let jobs = opts.jobs.unwrap_or(cores).clamp(1, todo.len().max(1));
     anyhow::ensure!(opts.jobs != Some(0), "--jobs = 0: must be ≥ 1");
+    let jobs = opts.jobs.unwrap_or(cores).clamp(1, todo.len().max(1));
     let threads = (cores / jobs).max(1);
     if !todo.is_empty() {
         tracing::info!(
@@ -138,6 +138,16 @@ pub fn run_all(study: &Study, opts: &Options) -> Result<String> {
     }
     let mut text = format!("runs done in {secs:.1} s ({done_before} finished before)\n");
     text.push_str(&super::finish(&study.dir, &mut json)?);
+    let failed = json
+        .runs
+        .iter()
+        .filter(|e| e.status == Status::Failed)
+        .count();
+    anyhow::ensure!(
+        failed == 0,
+        "{text}{failed} run(s) failed (the reasons are in {}; run the study again to retry them)",
+        study.dir.join(super::status::StudyJson::FILE).display()
+    );
     Ok(text)
 }
 
