@@ -246,10 +246,11 @@ pub fn run(
                     figures: Some(analysis.clone()),
                     probe: None,
                     voxel: None,
-                    region: crate::analysis::fit::Region::Auto { tol: 0.03 },
+                    pores: None,
+                    region: crate::analysis::fit::Region::low(),
                     whole_range: None,
                     voxel_check: false,
-                    corners: true,
+                    corners: None,
                     boots: 1000,
                 })
             },
