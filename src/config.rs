@@ -5,6 +5,7 @@
 //! the run directory as `config.toml` and reads back to itself.
 
 use crate::moduli::{k_stretch_from_k_bend, Moduli};
+use crate::numfmt::{down, num, up};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use std::fmt;
@@ -347,8 +348,8 @@ pub fn bead_count(r0: f64, h: f64) -> usize {
 /// Reads, parses and resolves the config file at `path`; errors name the file.
 pub fn read_resolved(path: &std::path::Path) -> anyhow::Result<Config> {
     use anyhow::Context as _;
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let text = crate::io::read_capped_text(path, crate::io::limits::CONFIG, "a config")
+        .with_context(|| format!("cannot read {}", path.display()))?;
     let cfg = Config::from_toml(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
     cfg.resolve()
         .map_err(|e| anyhow::anyhow!("{}: config error: {e}", path.display()))
@@ -466,8 +467,13 @@ impl Config {
         // Material.
         let m = &mut c.material;
         pos("material.k_bend", m.k_bend)?;
-        if m.k_bend > 1e12 {
-            return Err(bad("material.k_bend", m.k_bend, "must be ≤ 1e12"));
+        if !(1e-6..=1e12).contains(&m.k_bend) {
+            return Err(bad(
+                "material.k_bend",
+                m.k_bend,
+                "must lie in [1e-6, 1e12] (energy units, the plain model's WCA ε = 1; a softer \
+                 sheet has no time scale the wall protocol can follow)",
+            ));
         }
         let kind = m.moduli.unwrap_or_default();
         m.moduli = Some(kind);
@@ -487,11 +493,11 @@ impl Config {
                 }
             }
         };
-        if !(ks.is_finite() && ks <= 1e12) {
+        if !(ks.is_finite() && (1e-6..=1e12).contains(&ks)) {
             return Err(bad(
                 "material.k_stretch",
                 ks,
-                "must be ≤ 1e12 (when not given it follows from k_bend by k_B/k_S = 3h²/32)",
+                "must lie in [1e-6, 1e12] (when not given it follows from k_bend by k_B/k_S = 3h²/32)",
             ));
         }
         m.k_stretch = Some(ks);
@@ -632,7 +638,15 @@ impl Config {
         let r_start = match w.r_start {
             Some(r) => {
                 if !(r.is_finite() && r > r_min_start) {
-                    return Err(bad("wall.r_start", r, format!("must be > {r_min_start:.4}: the rim (at {rim:.4}) must start outside the wall's reach")));
+                    return Err(bad(
+                        "wall.r_start",
+                        r,
+                        format!(
+                            "must be > {}: the rim (at {}) must start outside the wall's reach",
+                            up(r_min_start),
+                            num(rim)
+                        ),
+                    ));
                 }
                 r
             }
@@ -648,7 +662,7 @@ impl Config {
         let dt = match d.dt {
             Some(dt) => {
                 if !(dt >= 1e-4 * dt_max && dt <= dt_max) {
-                    return Err(bad("dynamics.dt", dt, format!("must lie in [{:.3e}, {dt_max:.5}]: dt_max = 2/√λ_max is the stability limit of the stiffest mode (springs 6k = {:.4}, bending 32κ̃ = {:.4}, WCA 6·57ε/σ² = {:.4}, wall 57ε_w/σ_w² = {:.4}, triangle barrier 57ε_t/σ_t² = {:.4})", 1e-4 * dt_max, 6.0 * moduli.k_lattice, 32.0 * moduli.kappa_lattice, 6.0 * 57.0 * eps / (sigma * sigma), 57.0 * ew / (sw * sw), barrier.map_or(0.0, |(e, s)| 57.0 * e / (s * s)))));
+                    return Err(bad("dynamics.dt", dt, format!("must lie in [{}, {}]: dt_max = 2/√λ_max is the stability limit of the stiffest mode (springs 6k = {}, bending 32κ̃ = {}, WCA 6·57ε/σ² = {}, wall 57ε_w/σ_w² = {}, triangle barrier 57ε_t/σ_t² = {})", up(1e-4 * dt_max), down(dt_max), num(6.0 * moduli.k_lattice), num(32.0 * moduli.kappa_lattice), num(6.0 * 57.0 * eps / (sigma * sigma)), num(57.0 * ew / (sw * sw)), num(barrier.map_or(0.0, |(e, s)| 57.0 * e / (s * s))))));
                 }
                 dt
             }
@@ -694,7 +708,7 @@ impl Config {
         }
         let speed = c.wall.speed.unwrap();
         if speed * dt > 0.01 * sw {
-            return Err(bad("wall.speed", speed, format!("must be ≤ {:.4}: the wall may move at most 1% of its σ_w = {sw} per step (dt = {dt:.5})", 0.01 * sw / dt)));
+            return Err(bad("wall.speed", speed, format!("must be ≤ {}: the wall may move at most 1% of its σ_w = {} per step (dt = {}; a smaller dynamics.dt allows a faster wall)", down(0.01 * sw / dt), num(sw), num(dt))));
         }
         resolve_pressure_control(&mut c.wall, n, dt, default_wall_damping(&moduli, r0))?;
         let pressure_mode = c.pressure_control();
@@ -749,7 +763,8 @@ impl Config {
                     "stop.r_wall",
                     r,
                     format!(
-                        "must be > {r_dense:.4}, where D1 = 1 (the sphere full of bead volume)"
+                        "must be > {}, where D1 = 1 (the sphere full of bead volume)",
+                        up(r_dense)
                     ),
                 ));
             }
@@ -758,7 +773,8 @@ impl Config {
                     "stop.r_wall",
                     r,
                     format!(
-                        "must be < wall.r_start = {r_start:.4}: the stop condition is already met"
+                        "must be < wall.r_start = {}: the stop condition is already met",
+                        num(r_start)
                     ),
                 ));
             }
@@ -832,14 +848,14 @@ impl Config {
                 return Err(bad(
                     &key("r_wall"),
                     r,
-                    format!("must be < wall.r_start = {r_start:.4}"),
+                    format!("must be < wall.r_start = {}", num(r_start)),
                 ));
             }
             if r <= r_dense {
                 return Err(bad(
                     &key("r_wall"),
                     r,
-                    format!("must be > {r_dense:.4}, where D1 = 1"),
+                    format!("must be > {}, where D1 = 1", up(r_dense)),
                 ));
             }
             if let Some(Stop::Radius(rs)) = stop_radius {
@@ -847,7 +863,10 @@ impl Config {
                     return Err(bad(
                         &key("r_wall"),
                         r,
-                        format!("must be > the stop radius {rs:.4}: the run ends before this hold"),
+                        format!(
+                            "must be > the stop radius {}: the run ends before this hold",
+                            up(rs)
+                        ),
                     ));
                 }
             }
@@ -983,7 +1002,7 @@ fn resolve_pressure_control(
         return Err(bad(
             "wall.damping",
             damping,
-            format!("must lie in (0, {max_damping:.4}]: a rate (1/time), at most 2/dt (dt = {dt:.5}), beyond which the wall's velocity would reverse every step"),
+            format!("must lie in (0, {}]: a rate (1/time), at most 2/dt (dt = {}), beyond which the wall's velocity would reverse every step", down(max_damping), num(dt)),
         ));
     }
     w.damping = Some(damping);

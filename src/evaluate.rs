@@ -60,6 +60,7 @@ pub fn simulation_at(
 ) -> Result<Simulation, EvalError> {
     let mut sim = Simulation::new(cfg)?;
     state.check_beads(sim.sys.beads(), sim.cfg.sheet.r0, path)?;
+    state.check_topology(&sim.sys.sheet.topology, path)?;
     sim.sys.x.clone_from(&state.x);
     if let Some(v) = &state.v {
         sim.sys.v.clone_from(v);
@@ -81,6 +82,34 @@ pub fn simulation_at(
     let radius = r_wall
         .or(state.r_wall)
         .unwrap_or(sim.cfg.wall.r_start.unwrap());
+    // A bead on or beyond the wall is a state that does not fit this wall, not a failed step.
+    if let Some((k, far)) = state
+        .x
+        .iter()
+        .map(|p| p.length())
+        .enumerate()
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .filter(|&(_, r)| r >= radius)
+    {
+        let whose = match (r_wall, state.r_wall) {
+            (Some(_), _) => "the given --r-wall",
+            (None, Some(_)) => "the state's own radius",
+            (None, None) => "the config's wall.r_start: the file carries no radius",
+        };
+        let reach = 2f64.powf(1.0 / 6.0) * sim.cfg.wall.sigma.unwrap();
+        return Err(EvalError::Mismatch {
+            path: path.to_owned(),
+            reason: format!(
+                "bead {k} lies at |r| = {}, outside the wall at R = {} ({whose}); nothing was \
+                 integrated. Give a wall radius that holds every bead: --r-wall R with R > {} \
+                 (R ≥ {} leaves every bead out of the wall's reach)",
+                crate::numfmt::num(far),
+                crate::numfmt::num(radius),
+                crate::numfmt::up(far),
+                crate::numfmt::up(far + reach)
+            ),
+        });
+    }
     sim.pstate.radius = radius;
     sim.sys.model.wall.radius = radius;
     sim.sys.refresh_forces().map_err(|f| sim.diverged(f))?;

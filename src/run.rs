@@ -6,9 +6,8 @@ use crate::energy::{Clock, Energies, Fault};
 use crate::integrate::protocol::WallFault;
 use crate::integrate::{Langevin, Phase, Protocol, ProtocolState, SimClock, StepEvent, StepSize};
 use crate::io::state::{Kind, SavedState, StateError};
-use crate::io::thermo::{
-    truncate_after, upgrade_header, HoldRow, LevelRow, Table, ThermoRow, THERMO_COLUMNS,
-};
+use crate::io::thermo::{upgrade_header, HoldRow, LevelRow, Table, ThermoRow, THERMO_COLUMNS};
+use crate::numfmt::num;
 use crate::rng::Noise;
 use crate::sheet::Sheet;
 use crate::snapshot::{Schedule, Snapshots};
@@ -59,7 +58,7 @@ fn remedies(dir: &Path, checkpoint: bool) -> String {
     if checkpoint {
         format!("continue it with `crumple run --resume {d}`, or pass --force to remove crumple's files there and start afresh")
     } else {
-        format!("it has no checkpoint to continue from with `crumple run --resume {d}`; pass --force to remove crumple's files there and start afresh")
+        "it has no checkpoint (it stopped before writing one), so it cannot be resumed; pass --force to remove crumple's files there and start afresh".to_string()
     }
 }
 
@@ -516,17 +515,17 @@ impl Simulation {
     pub fn diverged(&self, fault: impl Into<StepFault>) -> RunError {
         let fault = fault.into();
         let c = &self.cfg;
-        let dt = c.dynamics.dt.unwrap();
+        let dt = num(c.dynamics.dt.unwrap());
         let advice = match &fault {
             StepFault::Model(f) if c.pressure_control() => self.pressure_advice(f),
             StepFault::Model(f) => self.speed_advice(f),
             StepFault::Wall(WallFault::Collapsed { .. }) => format!(
                 "Lower the ramp's top level (wall.p_star_levels or wall.p_star_end) below what the sheet bears, or raise wall.damping (now {}) so that the wall does not overshoot.",
-                c.wall.damping.unwrap()
+                num(c.wall.damping.unwrap())
             ),
             StepFault::Wall(_) => format!(
                 "Raise wall.mass (now {}) or wall.damping (now {}), lower wall.speed (now {}, the wall's speed limit), or lower dynamics.dt (now {dt}).",
-                c.wall.mass.unwrap(), c.wall.damping.unwrap(), c.wall.speed.unwrap()
+                num(c.wall.mass.unwrap()), num(c.wall.damping.unwrap()), num(c.wall.speed.unwrap())
             ),
         };
         RunError::Diverged {
@@ -542,46 +541,46 @@ impl Simulation {
     /// What to change when the model fails under a pressure-controlled wall.
     fn pressure_advice(&self, fault: &Fault) -> String {
         let c = &self.cfg;
-        let dt = c.dynamics.dt.unwrap();
+        let dt = num(c.dynamics.dt.unwrap());
         let what = match fault {
             Fault::Overlap { .. } => format!(
                 "Self-avoidance gave way: raise self_avoidance.epsilon (now {}) or lower the ramp's top level",
-                c.self_avoidance.epsilon.unwrap()
+                num(c.self_avoidance.epsilon.unwrap())
             ),
             Fault::Escaped { .. } => format!(
                 "A bead was pushed through the wall: raise wall.epsilon (now {}) or lower the ramp's top level",
-                c.wall.epsilon.unwrap()
+                num(c.wall.epsilon.unwrap())
             ),
             _ => format!("The integration became unstable: lower dynamics.dt (now {dt})"),
         };
         format!(
             "{what}; a stiffer-damped wall (wall.damping, now {}) or a lower wall.speed (now {}, the wall's speed limit) makes level changes gentler.",
-            c.wall.damping.unwrap(),
-            c.wall.speed.unwrap()
+            num(c.wall.damping.unwrap()),
+            num(c.wall.speed.unwrap())
         )
     }
 
     /// What to change when the model fails under a speed-controlled wall.
     fn speed_advice(&self, fault: &Fault) -> String {
         let c = &self.cfg;
-        let dt = c.dynamics.dt.unwrap();
-        let eps = c.self_avoidance.epsilon.unwrap();
+        let dt = num(c.dynamics.dt.unwrap());
+        let eps = num(c.self_avoidance.epsilon.unwrap());
         match fault {
             Fault::Escaped { r, .. } if *r > self.pstate.radius + 1.0 => format!(
                 "The bead was thrown far out: the integration became unstable. Lower dynamics.dt (now {dt}) or wall.speed (now {}).",
-                c.wall.speed.unwrap()
+                num(c.wall.speed.unwrap())
             ),
             Fault::Escaped { .. } => format!(
                 "A bead was pushed through the wall. Lower wall.speed (now {}) or dynamics.dt (now {dt}), or raise wall.epsilon (now {}).",
-                c.wall.speed.unwrap(), c.wall.epsilon.unwrap()
+                num(c.wall.speed.unwrap()), num(c.wall.epsilon.unwrap())
             ),
             Fault::Overlap { .. } => format!(
                 "Self-avoidance gave way. Raise self_avoidance.epsilon (now {eps}; the default scales it to the bond stiffness), lower wall.speed (now {}) or dynamics.dt (now {dt}).",
-                c.wall.speed.unwrap()
+                num(c.wall.speed.unwrap())
             ),
             Fault::DegenerateTriangle { .. } | Fault::NonFinite { .. } => format!(
-                "The integration became unstable. Lower dynamics.dt (now {dt}, stability estimate {:.5}) or wall.speed (now {}), or raise self_avoidance.epsilon (now {eps}).",
-                c.moduli().dt_max(), c.wall.speed.unwrap()
+                "The integration became unstable. Lower dynamics.dt (now {dt}, stability estimate {}) or wall.speed (now {}), or raise self_avoidance.epsilon (now {eps}).",
+                num(c.moduli().dt_max()), num(c.wall.speed.unwrap())
             ),
         }
     }
@@ -602,6 +601,22 @@ impl LimiterWatch {
     pub const INTERVALS: u32 = 3;
     /// Limited bead-steps per bead-step of an interval above which it counts (at least 10).
     pub const FRACTION: f64 = 1e-5;
+
+    /// The warning's text: `limited` bead-steps in the last interval, at time step `dt`. A
+    /// resume keeps the run's dt (it is part of the model its checkpoints hash), so the remedy
+    /// is a new run.
+    pub fn advice(limited: u64, dt: f64) -> String {
+        format!(
+            "the displacement limit has slowed many beads in each of the last {} thermo \
+             intervals ({limited} bead-steps in the last): the time step is too large for this \
+             state, and from here on the run's pressures and energies are not those of the \
+             model; run it again with a smaller dynamics.dt (now {}; `crumple info` shows the \
+             default, 0.25·dt_max; a resume cannot change dt, which is part of the model its \
+             checkpoints are of)",
+            Self::INTERVALS,
+            crate::numfmt::num(dt)
+        )
+    }
 
     /// Takes a thermo interval of `steps` steps of `beads` beads in which `limited` bead-steps
     /// were slowed; true when this is the moment to warn.
@@ -757,9 +772,21 @@ pub fn run(cfg: &Config, dir: &Path, resume: bool, opts: &RunOptions) -> Result<
             }
         }
         let Some((path, saved)) = found else {
+            let again = format!(
+                "start it again with `crumple run {} --out {} --force`",
+                dir.join("config.toml").display(),
+                dir.display()
+            );
             return Err(RunError::Mismatch {
                 path: dir.join("checkpoints"),
-                reason: "no readable checkpoint".into(),
+                reason: if ckpts.is_empty() {
+                    format!("no checkpoint: the run stopped before writing its first one, so there is nothing to resume; {again}")
+                } else {
+                    format!(
+                        "none of its {} checkpoints is readable (see the warnings above); {again}",
+                        ckpts.len()
+                    )
+                },
             });
         };
         info!(checkpoint = %path.display(), step = saved.step, "resuming");
@@ -769,10 +796,8 @@ pub fn run(cfg: &Config, dir: &Path, resume: bool, opts: &RunOptions) -> Result<
         // A thermo.csv of an older crumple gains the accounting columns (NaN in its rows).
         let thermo = dir.join("thermo.csv");
         upgrade_header(&thermo, &THERMO_COLUMNS).map_err(io_err(&thermo))?;
-        for name in ["thermo.csv", "holds.csv", "levels.csv"] {
-            let p = dir.join(name);
-            truncate_after(&p, "step", step).map_err(io_err(&p))?;
-        }
+        let every = sim.cfg.output.thermo_every.unwrap();
+        crate::run_dir::resume_tables(dir, step, every)?;
         sim
     } else {
         if opts.force {
@@ -880,13 +905,20 @@ pub fn run(cfg: &Config, dir: &Path, resume: bool, opts: &RunOptions) -> Result<
                 let fail = dir.join("failed.state");
                 let _ = sim.saved(Kind::Snapshot).write(&fail);
                 let err = sim.diverged(fault);
-                let kept = match &last_ckpt {
+                // The latest checkpoint that reads back whole and finite (not merely the latest
+                // file: a damaged one is no good place to go back to).
+                let all = list_checkpoints(dir);
+                let good = last_ckpt
+                    .iter()
+                    .chain(all.iter().rev())
+                    .find(|p| SavedState::read(p).is_ok());
+                let kept = match good {
                     Some(p) => format!(
                         "The last good checkpoint is {}; the failed state is in {}.",
                         p.display(),
                         fail.display()
                     ),
-                    None => "No checkpoint was written yet.".into(),
+                    None => format!("No readable checkpoint was written yet: start the run again (`crumple run {} --out {} --force`) with the change above.", dir.join("config.toml").display(), dir.display()),
                 };
                 return Err(match err {
                     RunError::Diverged {
@@ -1059,15 +1091,8 @@ pub fn run(cfg: &Config, dir: &Path, resume: bool, opts: &RunOptions) -> Result<
                         limited = row.limited,
                         q_limit = l.q_limit,
                         w_wall = l.w_wall,
-                        "the displacement limit has slowed many beads in each of the last {} \
-                         thermo intervals ({} bead-steps in the last): the time step is too \
-                         large for this state, and from here on the run's pressures and \
-                         energies are not those of the model; rerun with a smaller dynamics.dt \
-                         (now {:.4e}; `crumple info` shows the default, 0.25·dt_max), or resume \
-                         an earlier checkpoint with it",
-                        LimiterWatch::INTERVALS,
-                        row.limited,
-                        sim.integrator.dt
+                        "{}",
+                        LimiterWatch::advice(row.limited, sim.integrator.dt)
                     )
                 });
             }

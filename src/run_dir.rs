@@ -319,6 +319,63 @@ impl Drop for RunLock {
     }
 }
 
+/// Brings the tables of the run in `dir` back to the checkpoint at `step` for a resume, with
+/// a `thermo.csv` row every `thermo_every` steps: the rows after the checkpoint are dropped,
+/// whole or torn (a run stopped mid-write; the torn ones named in a warning), and `thermo.csv`
+/// must hold exactly the rows the run wrote up to the checkpoint — a missing file, a damaged
+/// line among them or a missing row is an error naming the file, what is wrong and the ways on.
+pub fn resume_tables(dir: &Path, step: u64, thermo_every: u64) -> Result<(), crate::run::RunError> {
+    use crate::io::thermo::{check_thermo_steps, truncate_checked};
+    let refuse = |path: &Path, what: String| crate::run::RunError::Mismatch {
+        path: dir.to_owned(),
+        reason: format!(
+            "{}: {what}. Restore the file (a resumed run must continue the rows it has, or its \
+             table has a gap), or start the run again with `crumple run {} --out {} --force`",
+            path.display(),
+            dir.join("config.toml").display(),
+            dir.display()
+        ),
+    };
+    for name in ["thermo.csv", "holds.csv", "levels.csv"] {
+        let p = dir.join(name);
+        let t = match truncate_checked(&p, step) {
+            Ok(t) => t,
+            Err(e) => {
+                return Err(crate::run::RunError::Mismatch {
+                    path: dir.to_owned(),
+                    reason: e.to_string(),
+                })
+            }
+        };
+        let Some(t) = t else {
+            if name == "thermo.csv" {
+                return Err(refuse(
+                    &p,
+                    format!("missing, but the checkpoint is at step {step}: the rows of steps 0 to {step} are lost"),
+                ));
+            }
+            continue;
+        };
+        if !t.torn.is_empty() {
+            tracing::warn!(
+                "{}: dropped {} line(s) after the checkpoint's step {step} that were not whole \
+                 rows (line {}; a write cut short when the run stopped)",
+                p.display(),
+                t.torn.len(),
+                t.torn
+                    .iter()
+                    .map(usize::to_string)
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+        }
+        if name == "thermo.csv" {
+            check_thermo_steps(&t.kept, thermo_every, step).map_err(|m| refuse(&p, m))?;
+        }
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

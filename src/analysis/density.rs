@@ -39,6 +39,9 @@ pub struct DensityRow {
 pub enum AnalysisError {
     #[error("{path}: {msg}")]
     Input { path: PathBuf, msg: String },
+    /// A table of the run that is not what crumple writes (the message names file and line).
+    #[error("{msg}")]
+    Table { msg: String },
     #[error(transparent)]
     State(#[from] crate::io::state::StateError),
     #[error(transparent)]
@@ -60,29 +63,13 @@ pub struct DensityOptions {
 /// (step, pressure) of every thermo row of a run.
 /// The (step, pressure) columns of `thermo.csv` or `levels.csv`.
 pub fn step_pressures(path: &Path) -> Result<Vec<(u64, f64)>, AnalysisError> {
-    let bad = |msg: String| AnalysisError::Input {
-        path: path.to_owned(),
-        msg,
-    };
-    let mut rd = csv::Reader::from_path(path).map_err(|e| bad(e.to_string()))?;
-    let head = rd.headers().map_err(|e| bad(e.to_string()))?.clone();
-    let col = |name: &str| {
-        head.iter()
-            .position(|h| h == name)
-            .ok_or_else(|| bad(format!("no column {name}")))
-    };
-    let (cs, cp) = (col("step")?, col("pressure")?);
-    let mut out = Vec::new();
-    for (k, rec) in rd.records().enumerate() {
-        let rec = rec.map_err(|e| bad(format!("row {}: {e}", k + 2)))?;
-        let num = |c: usize| -> Result<f64, AnalysisError> {
-            rec[c]
-                .parse()
-                .map_err(|_| bad(format!("row {}: not a number: {:?}", k + 2, &rec[c])))
-        };
-        out.push((num(cs)? as u64, num(cp)?));
-    }
-    Ok(out)
+    let table = |msg: String| AnalysisError::Table { msg };
+    let t = crate::analysis::work::Table::read(path).map_err(table)?;
+    let (steps, p) = (
+        t.column("step").map_err(table)?,
+        t.column("pressure").map_err(table)?,
+    );
+    Ok(steps.into_iter().map(|s| s as u64).zip(p).collect())
 }
 
 /// The state snapshots (`snapshots/*.state`) of the run in `dir`, in step order.

@@ -47,6 +47,7 @@ impl Analysis {
     ) -> Result<Frame, LoadError> {
         let state = load_state(path, step)?;
         state.check_beads(self.sheet.beads(), self.cfg.sheet.r0, path)?;
+        state.check_topology(&self.sheet.topology, path)?;
         let mismatch = |reason: String| LoadError::Mismatch {
             path: path.to_owned(),
             reason,

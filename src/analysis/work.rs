@@ -35,24 +35,21 @@ pub struct Table {
 }
 
 impl Table {
+    /// Reads and checks the table at `path` ([`crate::io::thermo::read_table`]: every row
+    /// whole, every number finite but for NaN, "unknown", in the accounting columns). A last
+    /// line cut short (a run stopped, or still running, mid-write) is left out with a warning.
     pub fn read(path: &Path) -> Result<Table, String> {
-        let bad = |e: String| format!("{}: {e}", path.display());
-        let mut rd = csv::Reader::from_path(path).map_err(|e| bad(e.to_string()))?;
-        let header: Vec<String> = rd
-            .headers()
-            .map_err(|e| bad(e.to_string()))?
-            .iter()
-            .map(str::to_string)
-            .collect();
-        let mut rows = Vec::new();
-        for (k, rec) in rd.records().enumerate() {
-            let rec = rec.map_err(|e| bad(format!("row {}: {e}", k + 2)))?;
-            rows.push(rec.iter().map(str::to_string).collect());
+        let t = crate::io::thermo::read_table(path).map_err(|e| e.to_string())?;
+        if let Some(line) = t.torn_tail {
+            tracing::warn!(
+                "{}:{line}: left out a last line without its line end (a row cut short: the run                  stopped, or is still running)",
+                path.display()
+            );
         }
         Ok(Table {
             path: path.to_owned(),
-            header,
-            rows,
+            header: t.header,
+            rows: t.rows.into_iter().map(|(_, r)| r).collect(),
         })
     }
 
@@ -555,8 +552,8 @@ mod tests {
             "step,r_wall,pressure,d1,p_star,e_stretch,e_bend,e_wca,e_wall,e_kin,e_total\n0,10,0,0.1,0,0,0,0,0,0,0\n1,x,0,0.1,0,0,0,0,0,0,0\n",
         )
         .unwrap();
-        let e = work_rows(&Table::read(&p).unwrap()).unwrap_err();
-        assert!(e.contains("row 3") && e.contains("\"x\""), "{e}");
+        let e = Table::read(&p).unwrap_err();
+        assert!(e.contains("thermo.csv:3:") && e.contains("\"x\""), "{e}");
         std::fs::write(
             &p,
             "step,r_wall,pressure,d1,p_star,e_stretch,e_bend,e_wca,e_wall,e_kin,e_total\n0,-1,0,0.1,0,0,0,0,0,0,0\n",

@@ -364,12 +364,35 @@ impl GsdReader {
         let mut names = Vec::new();
         let mut at = 0;
         // Names are 0-terminated, back to back; the first empty name ends the list.
+        // A name that is not text, a repeated name or one without its terminator would be
+        // carried into every frame a resumed run appends, and the official reader refuses them.
+        let mut seen = std::collections::HashSet::new();
         while at < namelist.len() && namelist[at] != 0 {
-            let len = namelist[at..]
-                .iter()
-                .position(|&c| c == 0)
-                .unwrap_or(namelist.len() - at);
-            names.push(String::from_utf8_lossy(&namelist[at..at + len]).into_owned());
+            let bad = |what: &str| {
+                corrupt(
+                    path,
+                    format!(
+                        "the name list (at offset {}) is damaged: name {} {what}",
+                        header.namelist_location,
+                        names.len()
+                    ),
+                )
+            };
+            let Some(len) = namelist[at..].iter().position(|&c| c == 0) else {
+                return Err(bad("runs to the end of the list without its terminator"));
+            };
+            let name = std::str::from_utf8(&namelist[at..at + len])
+                .map_err(|_| bad("is not UTF-8 text"))?;
+            if name.chars().any(char::is_control) {
+                return Err(bad("holds control characters"));
+            }
+            if !seen.insert(name) {
+                return Err(bad(&format!("repeats the name {name:?}")));
+            }
+            if names.len() >= MAX_NAMES {
+                return Err(bad("is beyond the 65535 names a GSD file can have"));
+            }
+            names.push(name.to_owned());
             at += len + 1;
         }
         let namelist_used = at.min(namelist.len()) as u64;

@@ -14,6 +14,7 @@
 use crate::io::gsd::{GsdError, GsdReader, MAGIC as GSD_MAGIC};
 use crate::io::lammps_read::{read_data, read_dump_frame, LammpsError};
 use crate::io::state::{SavedState, StateError, MAGIC};
+use crate::sheet::Topology;
 use crate::Vec3;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -59,9 +60,121 @@ pub struct LoadedState {
     pub r_wall: Option<f64>,
     /// The state's config hash (crumple states only).
     pub config_hash: Option<[u8; 32]>,
+    /// The topology a LAMMPS data file declares (atom ids, with their line numbers).
+    pub topology: Option<FileTopology>,
+}
+
+/// The Bonds, Angles and Dihedrals of a LAMMPS data file: atom ids and line numbers.
+#[derive(Debug, Clone, Default)]
+pub struct FileTopology {
+    pub bonds: Vec<([u64; 2], usize)>,
+    pub angles: Vec<([u64; 3], usize)>,
+    pub dihedrals: Vec<([u64; 4], usize)>,
 }
 
 impl LoadedState {
+    /// An error naming `path` and the line unless the topology the file declares (a LAMMPS
+    /// data file's Bonds, Angles and Dihedrals; other files declare none) is the sheet's:
+    /// every bond one of the lattice's bonds, none twice, all of them there when the file has
+    /// any; every angle two lattice bonds a–b–c; every dihedral one of the sheet's hinges
+    /// (either orientation; a plastic hinge may have several), each hinge in one when the file
+    /// has any. Atom ids are beads + 1 ([`load_state`] has checked them).
+    pub fn check_topology(&self, topo: &Topology, path: &Path) -> Result<(), LoadError> {
+        use std::collections::{HashMap, HashSet};
+        let Some(t) = &self.topology else {
+            return Ok(());
+        };
+        let bad = |line: usize, what: String| LoadError::Mismatch {
+            path: path.to_owned(),
+            reason: format!(
+                "line {line}: {what} (the file's topology is not the sheet's: is it of another \
+                 sheet, or are its atom ids not crumple's bead + 1?)"
+            ),
+        };
+        let key = |a: u64, b: u64| (a.min(b), a.max(b));
+        let lattice: HashSet<(u64, u64)> = topo
+            .bonds
+            .iter()
+            .map(|&[a, b]| key(a as u64 + 1, b as u64 + 1))
+            .collect();
+        let mut seen: HashMap<(u64, u64), usize> = HashMap::new();
+        for &([a, b], line) in &t.bonds {
+            if a == b {
+                return Err(bad(line, format!("Bonds: atom {a} is bonded to itself")));
+            }
+            if !lattice.contains(&key(a, b)) {
+                return Err(bad(
+                    line,
+                    format!("Bonds: atoms {a} and {b} are not neighbours on the sheet's lattice"),
+                ));
+            }
+            if let Some(first) = seen.insert(key(a, b), line) {
+                return Err(bad(
+                    line,
+                    format!("Bonds: a second bond between atoms {a} and {b} (the first is on line {first})"),
+                ));
+            }
+        }
+        if !t.bonds.is_empty() && t.bonds.len() != lattice.len() {
+            let missing = topo
+                .bonds
+                .iter()
+                .map(|&[a, b]| key(a as u64 + 1, b as u64 + 1))
+                .find(|k| !seen.contains_key(k))
+                .unwrap_or((0, 0));
+            return Err(LoadError::Mismatch {
+                path: path.to_owned(),
+                reason: format!(
+                    "{} bonds, the sheet has {} (missing, e.g., the bond between atoms {} and {})",
+                    t.bonds.len(),
+                    lattice.len(),
+                    missing.0,
+                    missing.1
+                ),
+            });
+        }
+        for &([a, b, c], line) in &t.angles {
+            if a == c || !lattice.contains(&key(a, b)) || !lattice.contains(&key(b, c)) {
+                return Err(bad(
+                    line,
+                    format!("Angles: atoms {a}-{b}-{c} are not two bonds of the lattice"),
+                ));
+            }
+        }
+        let hkey = |[a, b, c, d]: [u64; 4]| {
+            let (e, f) = key(b, c);
+            let (g, h) = key(a, d);
+            [e, f, g, h]
+        };
+        let hinges: HashSet<[u64; 4]> = topo
+            .hinges
+            .iter()
+            .map(|h| hkey(h.map(|i| i as u64 + 1)))
+            .collect();
+        let mut covered = HashSet::new();
+        for &(q, line) in &t.dihedrals {
+            let [a, b, c, d] = q;
+            if !hinges.contains(&hkey(q)) {
+                return Err(bad(
+                    line,
+                    format!("Dihedrals: atoms {a} {b} {c} {d} are not a hinge of the sheet (two triangles sharing the edge {b}-{c})"),
+                ));
+            }
+            covered.insert(hkey(q));
+        }
+        if !t.dihedrals.is_empty() && covered.len() != hinges.len() {
+            return Err(LoadError::Mismatch {
+                path: path.to_owned(),
+                reason: format!(
+                    "its dihedrals cover {} of the sheet's {} hinges",
+                    covered.len(),
+                    hinges.len()
+                ),
+            });
+        }
+        Ok(())
+    }
+
     /// An error naming `path` unless the state has `beads` beads (`r0`: the sheet's radius, for
     /// the message).
     pub fn check_beads(&self, beads: usize, r0: f64, path: &Path) -> Result<(), LoadError> {
@@ -88,6 +201,10 @@ pub fn load_state(path: &Path, step: Option<u64>) -> Result<LoadedState, LoadErr
             source,
         })?;
         let mut b = [0u8; 64];
+        crate::io::check_regular(&f, u64::MAX, "a state").map_err(|source| LoadError::Io {
+            path: path.to_owned(),
+            source,
+        })?;
         let n = f.read(&mut b).unwrap_or(0);
         b[..n].to_vec()
     };
@@ -98,6 +215,7 @@ pub fn load_state(path: &Path, step: Option<u64>) -> Result<LoadedState, LoadErr
             step: s.step,
             r_wall: Some(s.protocol.radius),
             config_hash: Some(s.config_hash),
+            topology: None,
             theta_p: (!s.theta_p.is_empty()).then_some(s.theta_p),
             yield_now: (!s.yield_now.is_empty()).then_some(s.yield_now),
             x: s.x,
@@ -137,10 +255,16 @@ pub fn load_state(path: &Path, step: Option<u64>) -> Result<LoadedState, LoadErr
             yield_now: None,
             r_wall: None,
             config_hash: None,
+            topology: None,
         });
     }
     let d = read_data(path)?;
     by_id(&d.ids)?;
+    let topology = FileTopology {
+        bonds: d.bonds.into_iter().zip(d.bond_lines).collect(),
+        angles: d.angles.into_iter().zip(d.angle_lines).collect(),
+        dihedrals: d.dihedrals.into_iter().zip(d.dihedral_lines).collect(),
+    };
     Ok(LoadedState {
         source: Source::LammpsData,
         step: 0,
@@ -150,6 +274,7 @@ pub fn load_state(path: &Path, step: Option<u64>) -> Result<LoadedState, LoadErr
         yield_now: None,
         r_wall: None,
         config_hash: None,
+        topology: Some(topology),
     })
 }
 
@@ -218,5 +343,6 @@ fn gsd_frame(path: &Path, step: Option<u64>) -> Result<LoadedState, LoadError> {
         yield_now: None,
         r_wall,
         config_hash: None,
+        topology: None,
     })
 }

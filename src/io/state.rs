@@ -102,6 +102,10 @@ pub enum StateError {
     Version { path: String, found: u32 },
     #[error("{path}: truncated or corrupt (size or checksum mismatch)")]
     Corrupt { path: String },
+    /// Whole and intact, but holding a value no state can have (a NaN position, a negative
+    /// radius): written by a run that had already failed, or edited.
+    #[error("{path}: {msg}; the file holds no usable state (written by a run that had already failed, or edited)")]
+    Value { path: String, msg: String },
 }
 
 struct W(Vec<u8>);
@@ -331,14 +335,89 @@ impl SavedState {
                 yield_now,
             })
         };
-        read().ok_or_else(corrupt)
+        let s = read().ok_or_else(corrupt)?;
+        s.check_values().map_err(|msg| StateError::Value {
+            path: path.into(),
+            msg,
+        })?;
+        Ok(s)
+    }
+
+    /// An error naming the first field that holds a value no state can have: a position,
+    /// velocity or plastic angle that is not finite, a wall radius that is not positive and
+    /// finite, a protocol or window sum that is not finite, an infinite energy account (NaN
+    /// there is "unknown", as a version-2 file reads).
+    pub fn check_values(&self) -> Result<(), String> {
+        let num = crate::numfmt::num;
+        let p = &self.protocol;
+        if !(p.radius.is_finite() && p.radius > 0.0) {
+            return Err(format!(
+                "the wall radius is {}, not a positive finite number",
+                num(p.radius)
+            ));
+        }
+        for (name, a) in [("position", &self.x), ("velocity", &self.v)] {
+            if let Some(k) = a.iter().position(|q| !q.is_finite()) {
+                let q = a[k];
+                return Err(format!(
+                    "bead {k}'s {name} is not finite ({}, {}, {})",
+                    num(q.x),
+                    num(q.y),
+                    num(q.z)
+                ));
+            }
+        }
+        for (name, a) in [
+            ("plastic rest angle", &self.theta_p),
+            ("yield angle", &self.yield_now),
+        ] {
+            if let Some(k) = a.iter().position(|q| !q.is_finite()) {
+                return Err(format!("hinge {k}'s {name} is {}, not finite", num(a[k])));
+            }
+        }
+        for (name, v) in [
+            ("the wall's velocity", p.velocity),
+            ("the level's radius sum", p.r_sum),
+            ("the hold's pressure sum", p.block_sum),
+            ("the thermo window's pressure sum", self.window_sum),
+        ] {
+            if !v.is_finite() {
+                return Err(format!("{name} is {}, not finite", num(v)));
+            }
+        }
+        let l = &self.ledger;
+        for (name, v) in [
+            ("w_wall", l.w_wall),
+            ("q_bath", l.q_bath),
+            ("q_limit", l.q_limit),
+            (
+                "the last hold block's mean pressure",
+                p.last_block_mean.unwrap_or(0.0),
+            ),
+        ] {
+            if v.is_infinite() {
+                return Err(format!("{name} is {}", num(v)));
+            }
+        }
+        if let Some(c) = self.clock {
+            if !(c.t0.is_finite() && c.dt > 0.0 && c.dt.is_finite()) {
+                return Err(format!(
+                    "the clock (t0 = {}, dt = {}) is not finite and positive",
+                    num(c.t0),
+                    num(c.dt)
+                ));
+            }
+        }
+        Ok(())
     }
 
     pub fn read(path: &Path) -> Result<Self, StateError> {
         let p = path.display().to_string();
-        let b = std::fs::read(path).map_err(|source| StateError::Io {
-            path: p.clone(),
-            source,
+        let b = super::read_capped(path, super::limits::STATE, "a state").map_err(|source| {
+            StateError::Io {
+                path: p.clone(),
+                source,
+            }
         })?;
         Self::from_bytes(&b, &p)
     }

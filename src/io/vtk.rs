@@ -321,13 +321,14 @@ impl Pvd {
     /// [`io::ErrorKind::InvalidData`] error.
     pub fn resume(path: impl Into<PathBuf>, last_step: u64) -> io::Result<Self> {
         let path = path.into();
-        let mut entries = match std::fs::read_to_string(&path) {
-            Ok(text) => parse_pvd(&text).map_err(|e| {
-                io::Error::new(io::ErrorKind::InvalidData, format!("{path:?}: {e}"))
-            })?,
-            Err(e) if e.kind() == io::ErrorKind::NotFound => Vec::new(),
-            Err(e) => return Err(e),
-        };
+        let mut entries =
+            match super::read_capped_text(&path, super::limits::PVD, "a ParaView collection") {
+                Ok(text) => parse_pvd(&text).map_err(|e| {
+                    io::Error::new(io::ErrorKind::InvalidData, format!("{path:?}: {e}"))
+                })?,
+                Err(e) if e.kind() == io::ErrorKind::NotFound => Vec::new(),
+                Err(e) => return Err(e),
+            };
         entries.retain(|e| e.step <= last_step);
         let pvd = Pvd { path, entries };
         pvd.write()?;

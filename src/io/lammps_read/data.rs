@@ -19,6 +19,12 @@ pub struct DataFile {
     pub bonds: Vec<[u64; 2]>,
     /// Dihedrals as quadruples of atom ids, in file order.
     pub dihedrals: Vec<[u64; 4]>,
+    /// Angles as triples of atom ids, in file order.
+    pub angles: Vec<[u64; 3]>,
+    /// The line numbers (1-based) of `bonds`, `angles` and `dihedrals`, for messages.
+    pub bond_lines: Vec<usize>,
+    pub angle_lines: Vec<usize>,
+    pub dihedral_lines: Vec<usize>,
     /// Box origin (xlo, ylo, zlo).
     pub box_lo: Vec3,
     /// (xhi, yhi, zhi).
@@ -421,7 +427,8 @@ fn parse_topology<const K: usize>(
 /// Reads a LAMMPS data file. See the module documentation for what is read and checked.
 pub fn read_data(path: &Path) -> Result<DataFile, LammpsError> {
     let file = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|e| io_err(&file, e))?;
+    let bytes = crate::io::read_capped(path, crate::io::limits::LAMMPS_DATA, "a LAMMPS data file")
+        .map_err(|e| io_err(&file, e))?;
     if let Some(kind) = compressed_kind(&bytes) {
         return Err(refuse_compressed(&file, kind));
     }
@@ -689,7 +696,11 @@ pub fn parse_data(text: &str, file: &str) -> Result<DataFile, LammpsError> {
         ids: atoms.iter().map(|a| a.id).collect(),
         positions: atoms.iter().map(|a| a.pos).collect(),
         velocities,
+        bond_lines: bonds.iter().map(|b| b.1).collect(),
+        angle_lines: angles.iter().map(|a| a.1).collect(),
+        dihedral_lines: dihedrals.iter().map(|d| d.1).collect(),
         bonds: bonds.into_iter().map(|(b, _)| b).collect(),
+        angles: angles.into_iter().map(|(a, _)| a).collect(),
         dihedrals: dihedrals.into_iter().map(|(d, _)| d).collect(),
         box_lo: h.lo,
         box_hi: h.hi,

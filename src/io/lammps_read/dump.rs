@@ -1,7 +1,7 @@
 //! LAMMPS text dumps (`dump custom` and `dump atom`).
 
 use std::fs::File;
-use std::io::{BufRead, BufReader, Seek, SeekFrom};
+use std::io::{BufRead, BufReader, Read, Seek, SeekFrom};
 use std::path::Path;
 
 use super::common::*;
@@ -75,6 +75,7 @@ impl DumpReader {
     pub fn open(path: &Path) -> Result<Self, LammpsError> {
         let file = path.display().to_string();
         let f = File::open(path).map_err(|e| io_err(&file, e))?;
+        crate::io::check_regular(&f, u64::MAX, "a LAMMPS dump").map_err(|e| io_err(&file, e))?;
         Self::from_reader(&file, BufReader::new(f))
     }
 
@@ -139,12 +140,23 @@ impl DumpReader {
     /// Reads one line (without its line terminator) and returns its number.
     fn read_line(&mut self) -> Result<Option<(usize, String)>, LammpsError> {
         let mut buf = Vec::new();
-        let n = self
-            .reader
+        let limit = crate::io::limits::DUMP_LINE;
+        let n = (&mut self.reader)
+            .take(limit + 1)
             .read_until(b'\n', &mut buf)
             .map_err(|e| io_err(&self.file, e))?;
         if n == 0 {
             return Ok(None);
+        }
+        if n as u64 > limit {
+            return Err(perr(
+                &self.file,
+                self.line_no + 1,
+                format!(
+                    "a line longer than {} MiB (a dump's lines are short: is it a text dump?)",
+                    limit >> 20
+                ),
+            ));
         }
         self.line_offset = self.offset;
         self.offset += n as u64;
