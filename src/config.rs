@@ -471,8 +471,7 @@ impl Config {
             return Err(bad(
                 "material.k_bend",
                 m.k_bend,
-                "must lie in [1e-6, 1e12] (energy units, the plain model's WCA ε = 1; a softer \
-                 sheet has no time scale the wall protocol can follow)",
+                "must lie in [1e-6, 1e12] (energy units: the plain model's WCA ε = 1)",
             ));
         }
         let kind = m.moduli.unwrap_or_default();

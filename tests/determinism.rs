@@ -253,8 +253,12 @@ fn a_new_run_refuses_to_overwrite_an_old_one() {
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
+    // An empty checkpoints/ holds nothing to resume: the way on is --force, not --resume.
     assert!(
-        err.contains("already holds a run") && err.contains("--resume"),
+        err.contains("already holds a run")
+            && err.contains("cannot be resumed")
+            && err.contains("--force")
+            && !err.contains("crumple run --resume"),
         "{err}"
     );
 }
