@@ -255,7 +255,13 @@ impl SavedState {
                 VERSION_3 => TRAILER_BYTES,
                 _ => 0,
             };
-            if body.len() != HEADER_BYTES + 48 * n + 16 * m + trailer {
+            // Checked: the counts are the file's, and may be anything.
+            let want = n
+                .checked_mul(48)
+                .zip(m.checked_mul(16))
+                .and_then(|(a, b)| a.checked_add(b))
+                .and_then(|a| a.checked_add(HEADER_BYTES + trailer));
+            if want != Some(body.len()) {
                 return None;
             }
             let radius = r.f64()?;
@@ -542,6 +548,20 @@ mod tests {
             },
             s
         );
+    }
+
+    #[test]
+    fn huge_counts_are_corrupt_not_an_overflow() {
+        let b = sample().to_bytes();
+        let mut body = b[..b.len() - 32].to_vec();
+        // N = 2^60 beads: 48·N overflows.
+        body[56..64].copy_from_slice(&(1u64 << 60).to_le_bytes());
+        let digest = Sha256::digest(&body);
+        body.extend_from_slice(&digest);
+        assert!(matches!(
+            SavedState::from_bytes(&body, "t"),
+            Err(StateError::Corrupt { .. })
+        ));
     }
 
     #[test]
