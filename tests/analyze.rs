@@ -189,7 +189,10 @@ fn analyze_writes_density_table_and_figures() {
         let f = crumple::analysis::density::ENVELOPE_FRACTION;
         assert!((d["probe_radius"] - f * d["r_wall"]).abs() < 1e-12, "{d:?}");
         assert!((d["voxel"] - (0.9f64).min(d["probe_radius"] / 4.0)).abs() < 1e-12);
-        assert!(!d.contains_key("d2_pores"), "no pores column without --pores");
+        assert!(
+            !d.contains_key("d2_pores"),
+            "no pores column without --pores"
+        );
     }
     let envelope = density.clone();
     let out = Command::new(bin)
@@ -198,7 +201,11 @@ fn analyze_writes_density_table_and_figures() {
         .args(["--probe", "0.5", "--pores", "0.5"])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let fixed = read_table(&run.join("analysis/density.csv"));
     for (f, e) in fixed.iter().zip(&envelope) {
         assert_eq!(f["probe_radius"], 0.5);

@@ -260,7 +260,11 @@ pub fn density_row(
     let wedged = wedged_volume(x, &topo.triangles, h / 2.0, h / 2.0);
     let sheet_volume = std::f64::consts::PI * r0 * r0 * h;
     let pores = match opts.pores_at(h) {
-        Some(po) => Some(void_volume(x, r, &po).map_err(|e| e.to_string())?.void_volume),
+        Some(po) => Some(
+            void_volume(x, r, &po)
+                .map_err(|e| e.to_string())?
+                .void_volume,
+        ),
         None => None,
     };
     let (e_stretch, e_bend) = (

@@ -186,7 +186,10 @@ fn fit_series(
                 if f.automatic { "found automatically" } else { "given" }, f.rms
             );
             // (D2 falls before it rises: its power law can only be the upper part.)
-            if matches!(opts.region, Region::Auto { .. }) && !falls_first && upper_half(fit_points, f.p_min) {
+            if matches!(opts.region, Region::Auto { .. })
+                && !falls_first
+                && upper_half(fit_points, f.p_min)
+            {
                 let _ = writeln!(
                     text,
                     "{name}: note: that window lies in the upper half of the series' ln P* range, where a curve bends towards its maximal density: it is the widest one power law within the tolerance, not a low-pressure one; --fit-range LO:HI fits a given window"
@@ -298,7 +301,7 @@ fn analyze_one(dir: &Path, opts: &AnalyzeOptions, text: &mut String) -> Result<R
             let st = crate::evaluate::load_state(&last, None)?;
             let r = st.r_wall.unwrap_or(cfg.wall.r_start.unwrap_or(1.0));
             let cs = super::void::void_cross_section(&st.x, r, &dopts.void_at(h, r))
-            .map_err(|e| anyhow::anyhow!("{}: {e}", last.display()))?;
+                .map_err(|e| anyhow::anyhow!("{}: {e}", last.display()))?;
             (st.step, cs)
         }
     };

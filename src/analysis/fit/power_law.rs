@@ -57,13 +57,18 @@ pub struct PowerLaw {
 #[derive(Debug, Clone, Copy)]
 pub enum Region {
     /// The widest straight stretch (see the module doc).
-    Auto { tol: f64 },
+    Auto {
+        tol: f64,
+    },
     /// The low-density power law above the start transient ([`super::local_slope`]).
     Low {
         half_width: f64,
         end_fraction: f64,
     },
-    Given { lo: f64, hi: f64 },
+    Given {
+        lo: f64,
+        hi: f64,
+    },
 }
 
 impl Region {
