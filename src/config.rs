@@ -1205,14 +1205,18 @@ mod tests {
         assert_eq!(again.resolve().unwrap(), c);
     }
 
-    /// Every config in examples/ parses and resolves (what a user copies must run).
+    /// Every config in examples/ parses and resolves (what a user copies must run); the study
+    /// files (`study_*.toml`) are tested by tests/study.rs.
     #[test]
     fn every_example_config_resolves() {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples");
         let mut n = 0;
         for entry in std::fs::read_dir(&dir).unwrap() {
             let path = entry.unwrap().path();
-            if path.extension().is_some_and(|e| e == "toml") {
+            let study = path
+                .file_name()
+                .is_some_and(|f| f.to_string_lossy().starts_with("study_"));
+            if path.extension().is_some_and(|e| e == "toml") && !study {
                 let text = std::fs::read_to_string(&path).unwrap();
                 let c = Config::from_toml(&text).unwrap_or_else(|e| panic!("{path:?}: {e}"));
                 c.resolve().unwrap_or_else(|e| panic!("{path:?}: {e}"));

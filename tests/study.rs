@@ -271,3 +271,20 @@ fn slurm_scripts_have_the_array_range_and_the_resources() {
         assert!(text(&o).contains(needle), "{needle}: {}", text(&o));
     }
 }
+
+/// The study files in examples/ plan: every run of their axes' product gets an array task.
+#[test]
+fn example_studies_plan_their_runs() {
+    let examples = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples");
+    for (name, runs) in [("study_quick.toml", 4), ("study_paper.toml", 12)] {
+        let tmp = tempfile::tempdir().unwrap();
+        let out = tmp.path().join("s");
+        let o = study(&examples.join(name), &out, &["--slurm"]);
+        assert!(o.status.success(), "{name}: {}", text(&o));
+        let array = std::fs::read_to_string(out.join("slurm/array.sbatch")).unwrap();
+        assert!(
+            array.contains(&format!("#SBATCH --array=0-{}", runs - 1)),
+            "{name}: {array}"
+        );
+    }
+}
