@@ -171,8 +171,11 @@ fn analyze_writes_density_table_and_figures() {
         assert_eq!(c["step"], d["step"]);
         assert_eq!(c["voxel"], d["voxel"]);
         assert_eq!(c["void_volume"], d["void_volume"]);
-        let rel = (c["void_volume_half"] - c["void_volume"]) / c["void_volume"];
-        assert!((c["void_rel_change"] - rel).abs() < 1e-12);
+        // (A dense ball fills the wall at the envelope's resolution: no void, no relative change.)
+        if c["void_volume"] > 0.0 {
+            let rel = (c["void_volume_half"] - c["void_volume"]) / c["void_volume"];
+            assert!((c["void_rel_change"] - rel).abs() < 1e-12, "{c:?}");
+        }
         // The void of the finer grid, with the row's own wall and wedged volume, gives d2_half.
         let v = 4.0 / 3.0 * std::f64::consts::PI * d["r_wall"].powi(3);
         let d2 =
