@@ -43,7 +43,7 @@ pub struct LocalSlope {
 }
 
 /// (ln P*, ln D) of the positive, finite points, sorted by P*.
-fn log_points(points: &[(f64, f64)]) -> Vec<(f64, f64)> {
+pub(super) fn log_points(points: &[(f64, f64)]) -> Vec<(f64, f64)> {
     let mut pts: Vec<(f64, f64)> = points
         .iter()
         .filter(|(p, d)| *p > 0.0 && *d > 0.0 && p.is_finite() && d.is_finite())

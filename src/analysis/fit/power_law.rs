@@ -95,12 +95,7 @@ pub fn fit_power_law(
     seed: u64,
 ) -> Option<PowerLaw> {
     let automatic = !matches!(region, Region::Given { .. });
-    let mut pts: Vec<(f64, f64)> = points
-        .iter()
-        .filter(|(p, d)| *p > 0.0 && *d > 0.0 && p.is_finite() && d.is_finite())
-        .map(|&(p, d)| (p.ln(), d.ln()))
-        .collect();
-    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let pts = super::local_slope::log_points(points);
     // The points of a given P* range, with a hair's tolerance so that a window's own ends
     // (P* = exp(ln P*)) are inside it.
     let given = |lo: f64, hi: f64| {
