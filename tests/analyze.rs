@@ -221,10 +221,15 @@ fn analyze_writes_density_table_and_figures() {
             "envelope {e:?} against probe 0.5 {f:?}"
         );
     }
+    // Bad options are refused with exit code 2, naming the option, its value and what is
+    // allowed.
     for (opt, v, says) in [
         ("--probe-fraction", "1.5", "(0, 1)"),
         ("--probe", "0", "must be > 0"),
         ("--pores", "0", "must be > 0"),
+        ("--fit-range", "0.5:0.1", "0 < LO < HI"),
+        ("--whole-range", "x:1", "0 < LO < HI"),
+        ("--whole-range", "0:1", "0 < LO < HI"),
     ] {
         let out = Command::new(bin)
             .arg("analyze")
@@ -234,25 +239,8 @@ fn analyze_writes_density_table_and_figures() {
             .unwrap();
         assert_eq!(out.status.code(), Some(2), "{opt} {v}");
         let err = String::from_utf8_lossy(&out.stderr);
-        assert!(err.contains(opt) && err.contains(says), "{err}");
-    }
-
-    // Bad ranges are refused with what is allowed.
-    for (opt, v) in [
-        ("--fit-range", "0.5:0.1"),
-        ("--whole-range", "x:1"),
-        ("--whole-range", "0:1"),
-    ] {
-        let out = Command::new(bin)
-            .arg("analyze")
-            .arg(&run)
-            .args([opt, v])
-            .output()
-            .unwrap();
-        assert_eq!(out.status.code(), Some(2));
-        let err = String::from_utf8_lossy(&out.stderr);
         assert!(
-            err.contains("0 < LO < HI") && err.contains(opt) && err.contains(v),
+            err.contains(opt) && err.contains(says) && err.contains(v),
             "{err}"
         );
     }
